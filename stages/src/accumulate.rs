@@ -1,0 +1,27 @@
+//! Stage **accumulate**: a batch's finished samples into the film's f64 sums.
+
+use crate::film::FilmTile;
+use glam::Vec3;
+
+/// Adds `finished` (slot `s · pixels + p` = sample s of the tile's pixel p) to `film`,
+/// each pixel's samples in increasing sample order. A NaN or infinite sample never reaches
+/// the film: it is dropped and counted. Returns how many were dropped.
+pub fn accumulate(finished: &[Vec3], film: &mut FilmTile) -> u64 {
+    let pixels = film.tile.pixels();
+    let mut dropped = 0;
+    for (slot, radiance) in finished.iter().enumerate() {
+        if !radiance.is_finite() {
+            dropped += 1;
+            continue;
+        }
+        let p = slot % pixels;
+        let value = radiance.as_dvec3().to_array();
+        for c in 0..3 {
+            film.sum[p][c] += value[c];
+            film.sum_sq[p][c] += value[c] * value[c];
+        }
+        film.count[p] += 1;
+    }
+    film.dropped += dropped;
+    dropped
+}

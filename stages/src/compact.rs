@@ -1,0 +1,53 @@
+//! Stage **RR-compact**: Russian roulette, then the survivors packed to the queue's front.
+
+use crate::estimator::Estimator;
+use crate::queue::PathQueue;
+use crate::rng::{dim, uniform};
+use glam::Vec3;
+
+/// What compaction did to a wave.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CompactCounts {
+    /// Paths that go on to the next wave.
+    pub survived: usize,
+    /// Paths that ended (missed, killed by roulette or by the depth cap).
+    pub ended: usize,
+}
+
+/// After shading vertex `bounce` (0 = the camera ray's hit): ends paths that are no longer
+/// alive, that reached `max_depth` vertices, or that lose Russian roulette (survivors'
+/// throughput divided by their survival probability, so the estimate stays unbiased);
+/// writes each ended path's radiance to `finished[slot]`; packs the survivors, in order,
+/// to the front of `paths`.
+pub fn compact<E: Estimator>(
+    bounce: u32,
+    max_depth: u32,
+    paths: &mut PathQueue,
+    finished: &mut [Vec3],
+) -> CompactCounts {
+    let n = paths.len();
+    let depth_left = bounce + 1 < max_depth;
+    let mut write = 0;
+    for read in 0..n {
+        let mut alive = paths.alive[read] && depth_left;
+        if alive {
+            let q = E::survival_probability(bounce, paths.throughput[read]);
+            if q < 1.0 {
+                alive = uniform(paths.key[read], dim::at_bounce(bounce, dim::ROULETTE)) < q;
+                if alive {
+                    paths.throughput[read] /= q;
+                }
+            }
+        }
+        if alive {
+            if write != read {
+                paths.move_item(read, write);
+            }
+            write += 1;
+        } else {
+            finished[paths.slot[read] as usize] = paths.radiance[read];
+        }
+    }
+    paths.set_len(write);
+    CompactCounts { survived: write, ended: n - write }
+}

@@ -1,0 +1,29 @@
+//! wavepath's compute core: the structure-of-arrays path queues and the bulk stage kernels
+//! that a path flows through, never recursing:
+//!
+//! ```text
+//! generate → intersect → shade + NEE → occlude → RR-compact ─┐
+//!               ▲                                              │ survivors
+//!               └──────────────────────────────────────────────┘
+//!                          accumulate ◀── ended paths' radiance
+//! ```
+//!
+//! Every stage is a plain function over whole queues, deterministic given its inputs, with
+//! no hidden state, no allocation and no I/O. The driver (the `wavepath` crate's pipeline)
+//! runs a cache-sized batch of paths through all stages on each worker thread.
+
+pub mod accumulate;
+pub mod camera;
+pub mod compact;
+pub mod estimator;
+pub mod film;
+pub mod generate;
+pub mod intersect;
+pub mod lights;
+pub mod occlude;
+pub mod queue;
+pub mod rng;
+pub mod shade;
+pub mod surface;
+pub mod warp;
+pub mod world;

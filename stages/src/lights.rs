@@ -1,0 +1,124 @@
+//! The emitting triangles and how next-event estimation samples them.
+//!
+//! As in the lecture: pick an emitting triangle in proportion to its area and a point
+//! uniformly on it, so the point's density over the total emitting area A is exactly 1/A.
+
+use crate::warp::uniform_triangle;
+use glam::{Vec2, Vec3};
+
+/// One emitting triangle, stored for sampling.
+#[derive(Clone, Copy, Debug)]
+pub struct LightTriangle {
+    /// The triangle's vertices, in its original winding.
+    pub vertices: [Vec3; 3],
+    /// Unit normal of the emitting side (the counter-clockwise winding normal).
+    pub normal: Vec3,
+    /// Emitted radiance, the same in every direction of the emitting side.
+    pub emission: Vec3,
+}
+
+/// A point sampled on an emitter.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    /// The point.
+    pub position: Vec3,
+    /// Unit normal of the emitting side at the point.
+    pub normal: Vec3,
+    /// Radiance emitted from the point towards the emitting side.
+    pub emission: Vec3,
+}
+
+/// All emitters of a scene with the distribution that picks among them.
+#[derive(Clone, Debug, Default)]
+pub struct Lights {
+    triangles: Vec<LightTriangle>,
+    /// Normalised cumulative areas: `cdf[i]` is the share of area of triangles `0..=i`.
+    cdf: Vec<f32>,
+    total_area: f32,
+}
+
+impl Lights {
+    /// Collects `triangles` (each with non-zero area) into a sampling distribution.
+    pub fn new(triangles: Vec<LightTriangle>) -> Self {
+        let areas: Vec<f64> = triangles.iter().map(|t| f64::from(triangle_area(t.vertices))).collect();
+        let total: f64 = areas.iter().sum();
+        let mut running = 0.0f64;
+        let mut cdf: Vec<f32> = areas
+            .iter()
+            .map(|a| {
+                running += a;
+                (running / total) as f32
+            })
+            .collect();
+        if let Some(last) = cdf.last_mut() {
+            *last = 1.0;
+        }
+        Self { triangles, cdf, total_area: total as f32 }
+    }
+
+    /// Whether the scene has no emitter.
+    pub fn is_empty(&self) -> bool {
+        self.triangles.is_empty()
+    }
+
+    /// Number of emitting triangles.
+    pub fn len(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Total emitting area A; a sampled point's density is 1/A.
+    pub fn total_area(&self) -> f32 {
+        self.total_area
+    }
+
+    /// The emitting triangles.
+    pub fn triangles(&self) -> &[LightTriangle] {
+        &self.triangles
+    }
+
+    /// A point on the emitters: triangle chosen by `u_select` in proportion to area, point
+    /// uniform on it by `u_point`. Its density with respect to area is `1 / total_area()`.
+    ///
+    /// # Panics
+    /// If there are no emitters; the world refuses such scenes.
+    #[inline(always)]
+    pub fn sample(&self, u_select: f32, u_point: Vec2) -> LightSample {
+        let index = self.cdf.partition_point(|&c| c <= u_select).min(self.triangles.len() - 1);
+        let light = &self.triangles[index];
+        let b = uniform_triangle(u_point);
+        let [v0, v1, v2] = light.vertices;
+        LightSample {
+            position: (1.0 - b.x - b.y) * v0 + b.x * v1 + b.y * v2,
+            normal: light.normal,
+            emission: light.emission,
+        }
+    }
+}
+
+/// Area of the triangle with vertices `v`.
+pub fn triangle_area(v: [Vec3; 3]) -> f32 {
+    0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tri(scale: f32) -> LightTriangle {
+        LightTriangle {
+            vertices: [Vec3::ZERO, Vec3::X * scale, Vec3::Y * scale],
+            normal: Vec3::Z,
+            emission: Vec3::splat(scale),
+        }
+    }
+
+    #[test]
+    fn selection_is_proportional_to_area() {
+        // Areas 0.5 and 4.5: the second is chosen for u >= 0.1.
+        let lights = Lights::new(vec![tri(1.0), tri(3.0)]);
+        assert!((lights.total_area() - 5.0).abs() < 1e-6);
+        assert_eq!(lights.sample(0.05, Vec2::splat(0.3)).emission, Vec3::splat(1.0));
+        assert_eq!(lights.sample(0.15, Vec2::splat(0.3)).emission, Vec3::splat(3.0));
+        assert_eq!(lights.sample(0.999_999, Vec2::splat(0.3)).emission, Vec3::splat(3.0));
+    }
+}

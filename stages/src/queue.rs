@@ -1,0 +1,176 @@
+//! The structure-of-arrays queues the stages read and write.
+//!
+//! Each queue is declared once, in [`soa_queue!`], so that its storage, its item type, the
+//! move used by compaction and its per-item byte count cannot drift apart (the idea of
+//! Cycles' `state_template.h`). A queue has a fixed capacity allocated once per worker;
+//! `len` marks the live prefix. Stages index fields directly: a kernel touches only the
+//! arrays it needs, which is the point of SoA.
+
+use glam::Vec3;
+
+/// Declares a fixed-capacity SoA queue and the item type pushed into it.
+macro_rules! soa_queue {
+    (
+        $(#[$queue_meta:meta])*
+        pub struct $queue:ident / $item:ident {
+            $( $(#[$field_meta:meta])* pub $field:ident : $ty:ty ),* $(,)?
+        }
+    ) => {
+        $(#[$queue_meta])*
+        #[derive(Clone, Debug)]
+        pub struct $queue {
+            len: usize,
+            $( $(#[$field_meta])* pub $field: Vec<$ty>, )*
+        }
+
+        #[doc = concat!("One element of a [`", stringify!($queue), "`], for pushing.")]
+        #[derive(Clone, Copy, Debug, Default, PartialEq)]
+        pub struct $item {
+            $( $(#[$field_meta])* pub $field: $ty, )*
+        }
+
+        impl $queue {
+            /// Bytes one item occupies across all of the queue's arrays.
+            pub const ITEM_BYTES: usize = 0 $( + core::mem::size_of::<$ty>() )*;
+
+            /// An empty queue able to hold `capacity` items without reallocating.
+            pub fn with_capacity(capacity: usize) -> Self {
+                Self { len: 0, $( $field: vec![<$ty>::default(); capacity], )* }
+            }
+
+            /// How many items the queue can hold.
+            pub fn capacity(&self) -> usize {
+                self.first_array_len()
+            }
+
+            fn first_array_len(&self) -> usize {
+                [$( self.$field.len() ),*][0]
+            }
+
+            /// Number of live items.
+            #[inline(always)]
+            pub fn len(&self) -> usize {
+                self.len
+            }
+
+            /// Whether no item is live.
+            #[inline(always)]
+            pub fn is_empty(&self) -> bool {
+                self.len == 0
+            }
+
+            /// Drops every item (capacity is kept).
+            #[inline(always)]
+            pub fn clear(&mut self) {
+                self.len = 0;
+            }
+
+            /// Declares the first `len` slots live; the caller has written them.
+            ///
+            /// # Panics
+            /// If `len` exceeds the capacity: a sizing bug in the pipeline, not bad input.
+            #[inline(always)]
+            pub fn set_len(&mut self, len: usize) {
+                assert!(len <= self.capacity(), "queue overflow: {len} > {}", self.capacity());
+                self.len = len;
+            }
+
+            /// Appends an item.
+            ///
+            /// # Panics
+            /// If the queue is full: each stage's output queue is sized to its input's
+            /// capacity, so a full queue is a pipeline bug.
+            #[inline(always)]
+            pub fn push(&mut self, item: $item) {
+                let i = self.len;
+                $( self.$field[i] = item.$field; )*
+                self.len = i + 1;
+            }
+
+            /// The item at index `i`.
+            #[inline(always)]
+            pub fn get(&self, i: usize) -> $item {
+                $item { $( $field: self.$field[i], )* }
+            }
+
+            /// Copies item `from` over item `to` (used by compaction, `to <= from`).
+            #[inline(always)]
+            pub fn move_item(&mut self, from: usize, to: usize) {
+                $( self.$field[to] = self.$field[from]; )*
+            }
+        }
+    };
+}
+
+soa_queue! {
+    /// The paths in flight: the ray each one traces next and what it carries.
+    pub struct PathQueue / PathItem {
+        /// Origin of the ray to trace next (already offset off its surface).
+        pub origin: Vec3,
+        /// Unit direction of the ray to trace next.
+        pub direction: Vec3,
+        /// Product of BSDF · cos / pdf (and 1/P_RR) along the path so far.
+        pub throughput: Vec3,
+        /// Radiance the path has collected so far.
+        pub radiance: Vec3,
+        /// The path's counter-based random-number key (seed, pixel, sample).
+        pub key: u64,
+        /// Index of the path's entry in the batch's sample-radiance buffer.
+        pub slot: u32,
+        /// False once the path has ended (missed, or hit nothing to continue from).
+        pub alive: bool,
+    }
+}
+
+soa_queue! {
+    /// Closest-hit results, one per path, index-aligned with the [`PathQueue`].
+    pub struct HitQueue / HitItem {
+        /// Distance along the ray to the hit (infinity for a miss).
+        pub t: f32,
+        /// Triangle index in the world's BVH order ([`crate::world::NO_HIT`] for a miss).
+        pub triangle: u32,
+    }
+}
+
+soa_queue! {
+    /// Shadow rays from next-event estimation, each carrying the contribution it adds to
+    /// its path if nothing blocks it.
+    pub struct ShadowQueue / ShadowItem {
+        /// Origin, offset off the shading point.
+        pub origin: Vec3,
+        /// Unit direction towards the point sampled on the emitter.
+        pub direction: Vec3,
+        /// Distance to stop at, just short of the emitter.
+        pub distance: f32,
+        /// Radiance added to the path when the ray is unblocked.
+        pub contribution: Vec3,
+        /// Index of the issuing path in the [`PathQueue`] of this wave.
+        pub path: u32,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn push_get_move_round_trip() {
+        let mut q = ShadowQueue::with_capacity(4);
+        assert_eq!(q.capacity(), 4);
+        let a = ShadowItem { distance: 1.0, path: 3, ..Default::default() };
+        let b = ShadowItem { distance: 2.0, path: 5, ..Default::default() };
+        q.push(a);
+        q.push(b);
+        assert_eq!(q.len(), 2);
+        assert_eq!(q.get(1), b);
+        q.move_item(1, 0);
+        assert_eq!(q.get(0), b);
+    }
+
+    #[test]
+    fn item_bytes_count_every_array() {
+        assert_eq!(HitQueue::ITEM_BYTES, 8);
+        assert_eq!(ShadowQueue::ITEM_BYTES, 12 + 12 + 4 + 12 + 4);
+        assert_eq!(PathQueue::ITEM_BYTES, 4 * 12 + 8 + 4 + 1);
+    }
+}

@@ -1,0 +1,231 @@
+//! The compiled scene the kernels read: triangles in BVH order, the BVH, surfaces,
+//! materials, emitters and the camera.
+
+use crate::camera::Camera;
+use crate::lights::{LightTriangle, Lights, triangle_area};
+use glam::{Vec3, Vec3A};
+use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::ray::{Ray, RayHit};
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+use std::time::{Duration, Instant};
+
+/// Triangle index of a ray that hit nothing.
+pub const NO_HIT: u32 = u32::MAX;
+
+/// A Lambertian material, optionally emitting.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Diffuse reflectance ρ (the MTL's `Kd`); the BRDF is ρ/π.
+    pub reflectance: Vec3,
+    /// Emitted radiance (the MTL's `Ke`), from the triangle's counter-clockwise side only.
+    pub emission: Vec3,
+}
+
+impl Material {
+    /// Whether any channel of the emission is positive: such triangles are area lights.
+    pub fn is_emissive(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+}
+
+/// One triangle of the input scene.
+#[derive(Clone, Copy, Debug)]
+pub struct InputTriangle {
+    /// Vertex positions, counter-clockwise seen from the front.
+    pub positions: [Vec3; 3],
+    /// Vertex normals, when the mesh has them (smooth shading).
+    pub normals: Option<[Vec3; 3]>,
+    /// Index into the scene's materials.
+    pub material: u32,
+}
+
+/// What the world is built from: validated triangles (finite, non-degenerate) and materials.
+#[derive(Clone, Debug, Default)]
+pub struct SceneInput {
+    /// The triangles.
+    pub triangles: Vec<InputTriangle>,
+    /// The materials the triangles index.
+    pub materials: Vec<Material>,
+}
+
+/// Which of obvhs's BVH layouts the intersect and occlude stages traverse.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BvhKind {
+    /// Compressed 8-wide BVH (Ylitie et al. 2017), traversed with SIMD node tests.
+    #[default]
+    Wide,
+    /// Binary BVH.
+    Binary,
+}
+
+/// The acceleration structure, in one of obvhs's layouts.
+#[derive(Clone)]
+pub enum Accel {
+    /// 8-wide compressed BVH.
+    Wide(CwBvh),
+    /// Binary BVH.
+    Binary(Bvh2),
+}
+
+/// Per-triangle shading data, in BVH order.
+#[derive(Clone, Copy, Debug)]
+pub struct Surface {
+    /// Unit geometric normal of the counter-clockwise side.
+    pub normal: Vec3,
+    /// Index into the world's materials.
+    pub material: u32,
+}
+
+/// Why a world cannot be built.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum WorldError {
+    /// No triangle's material emits: the image would be black.
+    #[error("the scene has no emitters (no material with a positive Ke)")]
+    NoEmitters,
+    /// The scene has no triangles at all.
+    #[error("the scene has no triangles")]
+    Empty,
+    /// A triangle names a material that does not exist.
+    #[error("triangle {0} names material {1}, but there are only {2}")]
+    BadMaterial(usize, u32, usize),
+}
+
+/// The compiled scene.
+#[derive(Clone)]
+pub struct World {
+    /// The camera that generates primary rays.
+    pub camera: Camera,
+    /// The BVH over `triangles`.
+    pub accel: Accel,
+    /// Triangles in BVH order: a traversal's primitive id indexes them directly.
+    pub triangles: Vec<Triangle>,
+    /// Normal and material of each triangle, in BVH order.
+    pub surfaces: Vec<Surface>,
+    /// Vertex normals of each triangle in BVH order, when the scene has any.
+    pub shading_normals: Option<Vec<[Vec3; 3]>>,
+    /// The materials.
+    pub materials: Vec<Material>,
+    /// The emitters, for next-event estimation.
+    pub lights: Lights,
+    /// Wall time of the BVH build.
+    pub build_time: Duration,
+}
+
+impl World {
+    /// Builds the BVH and the per-triangle tables.
+    pub fn build(scene: &SceneInput, camera: Camera, kind: BvhKind) -> Result<Self, WorldError> {
+        if scene.triangles.is_empty() {
+            return Err(WorldError::Empty);
+        }
+        for (i, t) in scene.triangles.iter().enumerate() {
+            if t.material as usize >= scene.materials.len() {
+                return Err(WorldError::BadMaterial(i, t.material, scene.materials.len()));
+            }
+        }
+        let lights = Lights::new(
+            scene
+                .triangles
+                .iter()
+                .filter(|t| scene.materials[t.material as usize].is_emissive())
+                .filter(|t| triangle_area(t.positions) > 0.0)
+                .map(|t| LightTriangle {
+                    vertices: t.positions,
+                    normal: geometric_normal(t.positions),
+                    emission: scene.materials[t.material as usize].emission,
+                })
+                .collect(),
+        );
+        if lights.is_empty() {
+            return Err(WorldError::NoEmitters);
+        }
+
+        let tris: Vec<Triangle> = scene
+            .triangles
+            .iter()
+            .map(|t| Triangle {
+                v0: Vec3A::from(t.positions[0]),
+                v1: Vec3A::from(t.positions[1]),
+                v2: Vec3A::from(t.positions[2]),
+            })
+            .collect();
+        let start = Instant::now();
+        let mut core = Duration::ZERO;
+        let params = BvhBuildParams::medium_build();
+        let (accel, order) = match kind {
+            BvhKind::Wide => {
+                let bvh = build_cwbvh_from_tris(&tris, params, &mut core);
+                let order = bvh.primitive_indices.clone();
+                (Accel::Wide(bvh), order)
+            }
+            BvhKind::Binary => {
+                let bvh = build_bvh2_from_tris(&tris, params, &mut core);
+                let order = bvh.primitive_indices.clone();
+                (Accel::Binary(bvh), order)
+            }
+        };
+        let build_time = start.elapsed();
+
+        let in_order = |i: &u32| &scene.triangles[*i as usize];
+        let triangles = order.iter().map(|&i| tris[i as usize]).collect();
+        let surfaces = order
+            .iter()
+            .map(in_order)
+            .map(|t| Surface { normal: geometric_normal(t.positions), material: t.material })
+            .collect();
+        let shading_normals = scene.triangles.iter().any(|t| t.normals.is_some()).then(|| {
+            order
+                .iter()
+                .map(in_order)
+                .map(|t| t.normals.unwrap_or([geometric_normal(t.positions); 3]))
+                .collect()
+        });
+        Ok(Self {
+            camera,
+            accel,
+            triangles,
+            surfaces,
+            shading_normals,
+            materials: scene.materials.clone(),
+            lights,
+            build_time,
+        })
+    }
+
+    /// The vertices of triangle `index` (BVH order).
+    #[inline(always)]
+    pub fn vertices(&self, index: u32) -> [Vec3; 3] {
+        let t = &self.triangles[index as usize];
+        [t.v0.into(), t.v1.into(), t.v2.into()]
+    }
+
+    /// Closest hit along `ray`: (distance, triangle) or (∞, [`NO_HIT`]).
+    #[inline(always)]
+    pub fn closest_hit(&self, ray: Ray) -> (f32, u32) {
+        let mut hit = RayHit::none();
+        let tris = &self.triangles;
+        let found = match &self.accel {
+            Accel::Wide(bvh) => bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)),
+            Accel::Binary(bvh) => bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)),
+        };
+        if found { (hit.t, hit.primitive_id) } else { (f32::INFINITY, NO_HIT) }
+    }
+
+    /// Whether anything lies along `ray` within its [tmin, tmax].
+    #[inline(always)]
+    pub fn occluded(&self, ray: Ray) -> bool {
+        let tris = &self.triangles;
+        !match &self.accel {
+            Accel::Wide(bvh) => bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r)),
+            Accel::Binary(bvh) => bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r)),
+        }
+    }
+}
+
+/// Unit normal of the counter-clockwise side of triangle `v`.
+pub fn geometric_normal(v: [Vec3; 3]) -> Vec3 {
+    (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero()
+}
