@@ -1,1 +1,12 @@
+//! wavepath: a CPU path tracer built as a wavefront, data-oriented pipeline.
+//!
+//! This crate holds everything around the compute core ([`wavepath_stages`]): scene files
+//! in, images out, the loop that drives the stages, and the profile of what each costs.
 
+pub mod compare;
+pub mod film;
+pub mod image;
+pub mod pipeline;
+pub mod profile;
+pub mod render;
+pub mod scene;

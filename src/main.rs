@@ -1,1 +1,256 @@
-fn main() {}
+//! The `wavepath` command line.
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use wavepath::compare::{compare, compare_where, is_lit_non_emitter};
+use wavepath::image::Image;
+use wavepath::pipeline::render;
+use wavepath::render::{Overrides, prepare};
+use wavepath_stages::estimator::EstimatorKind;
+use wavepath_stages::world::BvhKind;
+
+/// wavepath: a CPU path tracer whose rays never recurse. Paths live in structure-of-arrays
+/// queues and flow through bulk stage kernels (generate → intersect → shade + NEE →
+/// occlude → Russian-roulette compaction → accumulate).
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (a scene.toml, or a bare .obj framed by a default camera) to
+    /// OUT.exr (linear RGB, the film's mean) and OUT.png (sRGB preview). The last line on
+    /// stdout is a JSON summary of what the render cost.
+    Render(RenderArgs),
+    /// Compare an image with a reference: RMSE, relMSE = mean of (a−b)²/(b²+0.01) over
+    /// pixels and channels (B is the reference), and per-channel mean bias.
+    Compare(CompareArgs),
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// The scene: a scene.toml, or an .obj (with its MTL) for a quick look.
+    scene: PathBuf,
+    /// Samples per pixel [default: the scene file's render.spp, 64 for a bare OBJ].
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Seed of the random numbers; the image bits depend only on scene, spp and seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads [default: all cores]. Does not change the image.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Output EXR; the PNG preview is written beside it [default: named after the
+    /// scene's folder for a scene.toml, else after the file, in the current directory].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Estimator: `cosine` (cosine-weighted directions, throughput Russian roulette; less
+    /// error per second, see BENCHMARKS.md) or `lecture` (the lecture's algorithm exactly:
+    /// uniform hemisphere, P_RR = 0.8).
+    #[arg(long, value_enum)]
+    estimator: Option<EstimatorArg>,
+    /// Image width in pixels [default: the scene file's].
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels [default: the scene file's].
+    #[arg(long)]
+    height: Option<u32>,
+    /// End paths after this many surface vertices (Russian roulette still applies)
+    /// [default: unbounded].
+    #[arg(long)]
+    max_depth: Option<u32>,
+    /// Paths per batch: each worker runs a batch this large through every stage.
+    #[arg(long)]
+    batch: Option<usize>,
+    /// BVH layout traversed by intersect and occlude.
+    #[arg(long, value_enum, default_value_t = BvhArg::Wide)]
+    bvh: BvhArg,
+    /// Print the per-stage profile table after the render (on stderr).
+    #[arg(long)]
+    profile: bool,
+    /// Also compare the result with this reference EXR and print the error.
+    #[arg(long)]
+    reference: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// The image to judge.
+    a: PathBuf,
+    /// The reference.
+    b: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum EstimatorArg {
+    Lecture,
+    Cosine,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BvhArg {
+    /// obvhs's compressed 8-wide BVH.
+    Wide,
+    /// obvhs's binary BVH.
+    Binary,
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render(args) => render_command(args),
+        Command::Compare(args) => compare_command(args),
+    }
+}
+
+fn render_command(args: RenderArgs) -> Result<()> {
+    let overrides = Overrides {
+        spp: args.spp,
+        seed: args.seed,
+        width: args.width,
+        height: args.height,
+        threads: args.threads,
+        estimator: args.estimator.map(|e| match e {
+            EstimatorArg::Lecture => EstimatorKind::Lecture,
+            EstimatorArg::Cosine => EstimatorKind::Cosine,
+        }),
+        max_depth: args.max_depth,
+        batch_paths: args.batch,
+        bvh: Some(match args.bvh {
+            BvhArg::Wide => BvhKind::Wide,
+            BvhArg::Binary => BvhKind::Binary,
+        }),
+    };
+    if overrides.batch_paths == Some(0) {
+        bail!("--batch must be positive");
+    }
+    let prepared = prepare(&args.scene, &overrides)?;
+    for w in &prepared.scene.warnings {
+        eprintln!("warning: {w}");
+    }
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from(format!("{}.exr", prepared.scene.name)));
+    let reference = args.reference.as_deref().map(Image::read_exr).transpose()?;
+
+    let settings = prepared.settings;
+    let pixels =
+        u64::from(prepared.world.camera.width()) * u64::from(prepared.world.camera.height());
+    let bar = ProgressBar::new(u64::from(
+        settings
+            .spp
+            .div_ceil(wavepath::pipeline::batch_shape(&settings).0),
+    ));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} pass {pos}/{len} {msg} ETA {eta}")
+            .context("progress bar template")?,
+    );
+    let output = render(&prepared.world, &settings, |p| {
+        bar.set_position(u64::from(p.done));
+        let mpaths = pixels as f64 * f64::from(p.spp_done) / p.seconds.max(1e-9) * 1e-6;
+        bar.set_message(format!("{} spp, {mpaths:.2} Mpaths/s", p.spp_done));
+    })?;
+    bar.finish_and_clear();
+
+    let image = output.film.mean();
+    image.write_exr(&out)?;
+    let png = out.with_extension("png");
+    image.write_png(&png)?;
+    if args.profile {
+        eprint!("{}", output.profile.table(output.seconds, settings.threads));
+    }
+
+    let mut summary = serde_json::json!({
+        "scene": args.scene.display().to_string(),
+        "out": out.display().to_string(),
+        "estimator": settings.estimator.name(),
+        "width": prepared.world.camera.width(),
+        "height": prepared.world.camera.height(),
+        "threads": settings.threads,
+        "spp": settings.spp,
+        "seed": settings.seed,
+        "seconds": output.seconds,
+        "load_seconds": prepared.load_seconds,
+        "bvh_build_seconds": prepared.world.build_time.as_secs_f64(),
+        "paths": output.paths,
+        "rays": output.rays(),
+        "paths_per_second": output.paths as f64 / output.seconds,
+        "rays_per_second": output.rays() as f64 / output.seconds,
+        "nan_or_inf_dropped": output.film.dropped(),
+    });
+    if let Some(reference) = &reference {
+        let all = compare(&image, reference)?;
+        summary["relmse"] = all.relmse.into();
+        summary["rmse"] = all.rmse.into();
+        summary["relative_bias"] = serde_json::to_value(all.relative_bias)?;
+    }
+    eprintln!(
+        "rendered {} ({}x{}, {} spp, {}) in {:.2} s: {:.2} Mpaths/s, {:.2} Mrays/s -> {}, {}",
+        args.scene.display(),
+        prepared.world.camera.width(),
+        prepared.world.camera.height(),
+        settings.spp,
+        settings.estimator.name(),
+        output.seconds,
+        output.paths as f64 / output.seconds * 1e-6,
+        output.rays() as f64 / output.seconds * 1e-6,
+        out.display(),
+        png.display()
+    );
+    println!("{summary}");
+    Ok(())
+}
+
+fn compare_command(args: CompareArgs) -> Result<()> {
+    let a = Image::read_exr(&args.a)?;
+    let b = Image::read_exr(&args.b)?;
+    let all = compare(&a, &b)?;
+    let lit = compare_where(&a, &b, is_lit_non_emitter)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({ "all": all, "lit_non_emitter": lit })
+        );
+        return Ok(());
+    }
+    print_comparison("all pixels", &all, &args.b);
+    print_comparison("lit non-emitter pixels (reference <= 1)", &lit, &args.b);
+    Ok(())
+}
+
+fn print_comparison(label: &str, c: &wavepath::compare::Comparison, reference: &Path) {
+    println!(
+        "{label} ({} pixels) against {}:",
+        c.pixels,
+        reference.display()
+    );
+    println!("  RMSE    {:.6e}", c.rmse);
+    println!("  relMSE  {:.6e}", c.relmse);
+    println!(
+        "  bias    R {:+.4e} ({:+.3}%)  G {:+.4e} ({:+.3}%)  B {:+.4e} ({:+.3}%)",
+        c.bias[0],
+        100.0 * c.relative_bias[0],
+        c.bias[1],
+        100.0 * c.relative_bias[1],
+        c.bias[2],
+        100.0 * c.relative_bias[2]
+    );
+}

@@ -54,8 +54,13 @@ impl Camera {
         if !(vfov_degrees > 0.0 && vfov_degrees < 180.0) {
             return Err(CameraError::BadFieldOfView(vfov_degrees));
         }
-        let forward = (target - origin).try_normalize().ok_or(CameraError::NoViewDirection)?;
-        let right = forward.cross(up).try_normalize().ok_or(CameraError::DegenerateUp)?;
+        let forward = (target - origin)
+            .try_normalize()
+            .ok_or(CameraError::NoViewDirection)?;
+        let right = forward
+            .cross(up)
+            .try_normalize()
+            .ok_or(CameraError::DegenerateUp)?;
         let true_up = right.cross(forward);
         let half_height = (0.5 * vfov_degrees.to_radians()).tan();
         let half_width = half_height * width as f32 / height as f32;
@@ -105,13 +110,19 @@ mod tests {
         assert!((cam.direction(50.0, 25.0) - Vec3::NEG_Z).length() < 1e-6);
         let top = cam.direction(50.0, 0.0);
         assert!((top.y.atan2(-top.z).to_degrees() - 45.0).abs() < 1e-4);
-        assert!(cam.direction(100.0, 25.0).x > 0.0, "image right is world +x here");
+        assert!(
+            cam.direction(100.0, 25.0).x > 0.0,
+            "image right is world +x here"
+        );
     }
 
     #[test]
     fn degenerate_cameras_are_refused() {
         let v = Vec3::ONE;
-        assert_eq!(Camera::look_at(v, v, Vec3::Y, 40.0, 8, 8).err(), Some(CameraError::NoViewDirection));
+        assert_eq!(
+            Camera::look_at(v, v, Vec3::Y, 40.0, 8, 8).err(),
+            Some(CameraError::NoViewDirection)
+        );
         assert_eq!(
             Camera::look_at(Vec3::ZERO, Vec3::Y, Vec3::Y, 40.0, 8, 8).err(),
             Some(CameraError::DegenerateUp)

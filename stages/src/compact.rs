@@ -49,5 +49,8 @@ pub fn compact<E: Estimator>(
         }
     }
     paths.set_len(write);
-    CompactCounts { survived: write, ended: n - write }
+    CompactCounts {
+        survived: write,
+        ended: n - write,
+    }
 }

@@ -51,7 +51,13 @@ impl FilmTile {
     /// An empty tile.
     pub fn new(tile: Tile) -> Self {
         let n = tile.pixels();
-        Self { tile, sum: vec![[0.0; 3]; n], sum_sq: vec![[0.0; 3]; n], count: vec![0; n], dropped: 0 }
+        Self {
+            tile,
+            sum: vec![[0.0; 3]; n],
+            sum_sq: vec![[0.0; 3]; n],
+            count: vec![0; n],
+            dropped: 0,
+        }
     }
 }
 
@@ -62,7 +68,12 @@ pub fn tiles(width: u32, height: u32, tile_size: u32) -> Vec<Tile> {
     let mut out = Vec::new();
     for y0 in (0..height).step_by(s as usize) {
         for x0 in (0..width).step_by(s as usize) {
-            out.push(Tile { x0, y0, width: s.min(width - x0), height: s.min(height - y0) });
+            out.push(Tile {
+                x0,
+                y0,
+                width: s.min(width - x0),
+                height: s.min(height - y0),
+            });
         }
     }
     out
@@ -77,6 +88,14 @@ mod tests {
         let t = tiles(37, 20, 16);
         assert_eq!(t.iter().map(Tile::pixels).sum::<usize>(), 37 * 20);
         assert_eq!(t.len(), 3 * 2);
-        assert_eq!(t[2], Tile { x0: 32, y0: 0, width: 5, height: 16 });
+        assert_eq!(
+            t[2],
+            Tile {
+                x0: 32,
+                y0: 0,
+                width: 5,
+                height: 16
+            }
+        );
     }
 }

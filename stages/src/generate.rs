@@ -11,7 +11,14 @@ use glam::Vec3;
 ///
 /// Slot `s · pixels + p` holds sample `first_sample + s` of the tile's pixel `p`, so the
 /// accumulate stage can add each pixel's samples in increasing sample order.
-pub fn generate(camera: &Camera, tile: Tile, first_sample: u32, samples: u32, seed: u64, paths: &mut PathQueue) {
+pub fn generate(
+    camera: &Camera,
+    tile: Tile,
+    first_sample: u32,
+    samples: u32,
+    seed: u64,
+    paths: &mut PathQueue,
+) {
     let pixels = tile.pixels();
     let n = pixels * samples as usize;
     paths.set_len(n);

@@ -40,7 +40,10 @@ pub struct Lights {
 impl Lights {
     /// Collects `triangles` (each with non-zero area) into a sampling distribution.
     pub fn new(triangles: Vec<LightTriangle>) -> Self {
-        let areas: Vec<f64> = triangles.iter().map(|t| f64::from(triangle_area(t.vertices))).collect();
+        let areas: Vec<f64> = triangles
+            .iter()
+            .map(|t| f64::from(triangle_area(t.vertices)))
+            .collect();
         let total: f64 = areas.iter().sum();
         let mut running = 0.0f64;
         let mut cdf: Vec<f32> = areas
@@ -53,7 +56,11 @@ impl Lights {
         if let Some(last) = cdf.last_mut() {
             *last = 1.0;
         }
-        Self { triangles, cdf, total_area: total as f32 }
+        Self {
+            triangles,
+            cdf,
+            total_area: total as f32,
+        }
     }
 
     /// Whether the scene has no emitter.
@@ -83,7 +90,10 @@ impl Lights {
     /// If there are no emitters; the world refuses such scenes.
     #[inline(always)]
     pub fn sample(&self, u_select: f32, u_point: Vec2) -> LightSample {
-        let index = self.cdf.partition_point(|&c| c <= u_select).min(self.triangles.len() - 1);
+        let index = self
+            .cdf
+            .partition_point(|&c| c <= u_select)
+            .min(self.triangles.len() - 1);
         let light = &self.triangles[index];
         let b = uniform_triangle(u_point);
         let [v0, v1, v2] = light.vertices;
@@ -117,8 +127,17 @@ mod tests {
         // Areas 0.5 and 4.5: the second is chosen for u >= 0.1.
         let lights = Lights::new(vec![tri(1.0), tri(3.0)]);
         assert!((lights.total_area() - 5.0).abs() < 1e-6);
-        assert_eq!(lights.sample(0.05, Vec2::splat(0.3)).emission, Vec3::splat(1.0));
-        assert_eq!(lights.sample(0.15, Vec2::splat(0.3)).emission, Vec3::splat(3.0));
-        assert_eq!(lights.sample(0.999_999, Vec2::splat(0.3)).emission, Vec3::splat(3.0));
+        assert_eq!(
+            lights.sample(0.05, Vec2::splat(0.3)).emission,
+            Vec3::splat(1.0)
+        );
+        assert_eq!(
+            lights.sample(0.15, Vec2::splat(0.3)).emission,
+            Vec3::splat(3.0)
+        );
+        assert_eq!(
+            lights.sample(0.999_999, Vec2::splat(0.3)).emission,
+            Vec3::splat(3.0)
+        );
     }
 }

@@ -9,7 +9,12 @@ use obvhs::ray::Ray;
 pub fn occlude(world: &World, shadows: &ShadowQueue, paths: &mut PathQueue) -> usize {
     let mut unblocked = 0;
     for j in 0..shadows.len() {
-        let ray = Ray::new(shadows.origin[j].into(), shadows.direction[j].into(), 0.0, shadows.distance[j]);
+        let ray = Ray::new(
+            shadows.origin[j].into(),
+            shadows.direction[j].into(),
+            0.0,
+            shadows.distance[j],
+        );
         if !world.occluded(ray) {
             paths.radiance[shadows.path[j] as usize] += shadows.contribution[j];
             unblocked += 1;

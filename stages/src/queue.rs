@@ -157,8 +157,16 @@ mod tests {
     fn push_get_move_round_trip() {
         let mut q = ShadowQueue::with_capacity(4);
         assert_eq!(q.capacity(), 4);
-        let a = ShadowItem { distance: 1.0, path: 3, ..Default::default() };
-        let b = ShadowItem { distance: 2.0, path: 5, ..Default::default() };
+        let a = ShadowItem {
+            distance: 1.0,
+            path: 3,
+            ..Default::default()
+        };
+        let b = ShadowItem {
+            distance: 2.0,
+            path: 5,
+            ..Default::default()
+        };
         q.push(a);
         q.push(b);
         assert_eq!(q.len(), 2);

@@ -96,11 +96,16 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
         }
 
         // The Lambertian BRDF is two-sided: shade on the side the ray arrived from.
-        let geometric = if front { surface.normal } else { -surface.normal };
+        let geometric = if front {
+            surface.normal
+        } else {
+            -surface.normal
+        };
         let normal = if SMOOTH {
             let n = world.shading_normals.as_ref().map_or(geometric, |all| {
                 let [n0, n1, n2] = all[triangle as usize];
-                (hit.barycentric.x * n0 + hit.barycentric.y * n1 + hit.barycentric.z * n2).normalize_or_zero()
+                (hit.barycentric.x * n0 + hit.barycentric.y * n1 + hit.barycentric.z * n2)
+                    .normalize_or_zero()
             });
             if n.dot(geometric) < 0.0 { -n } else { n }
         } else {
@@ -109,7 +114,10 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
         let albedo = material.reflectance;
 
         // Contribution from the light source: x' with pdf 1/A, dω = cos θ' dA / |x' − p|².
-        let light = lights.sample(uniform(key, d(dim::LIGHT_SELECT)), Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V))));
+        let light = lights.sample(
+            uniform(key, d(dim::LIGHT_SELECT)),
+            Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V))),
+        );
         let to_light = light.position - p;
         let distance_sq = to_light.length_squared();
         let wi = to_light / distance_sq.sqrt();
@@ -118,7 +126,8 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
         let above_geometry = !SMOOTH || geometric.dot(wi) > 0.0;
         if cos_theta > 0.0 && cos_theta_light > 0.0 && above_geometry && distance_sq > 0.0 {
             let geometry = cos_theta * cos_theta_light / distance_sq;
-            let contribution = throughput * albedo * FRAC_1_PI * light.emission * (geometry * total_light_area);
+            let contribution =
+                throughput * albedo * FRAC_1_PI * light.emission * (geometry * total_light_area);
             if contribution.max_element() > 0.0 {
                 let origin = offset_origin(p, geometric, wi);
                 let span = light.position - origin;
@@ -134,7 +143,10 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
         }
 
         // Contribution from other reflectors: one continuation direction.
-        let (local, weight) = E::sample_continuation(Vec2::new(uniform(key, d(dim::DIRECTION_U)), uniform(key, d(dim::DIRECTION_V))));
+        let (local, weight) = E::sample_continuation(Vec2::new(
+            uniform(key, d(dim::DIRECTION_U)),
+            uniform(key, d(dim::DIRECTION_V)),
+        ));
         let next = to_world(local, normal);
         if SMOOTH && next.dot(geometric) <= 0.0 {
             // Below the true surface: the shading normal's hemisphere leaks here; end the path.
@@ -145,5 +157,8 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
         paths.origin[i] = offset_origin(p, geometric, next);
         paths.direction[i] = next;
     }
-    ShadeCounts { missed, shadow_rays: shadows.len() }
+    ShadeCounts {
+        missed,
+        shadow_rays: shadows.len(),
+    }
 }

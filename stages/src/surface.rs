@@ -57,13 +57,24 @@ const INT_SCALE: f32 = 256.0;
 /// points into.
 #[inline(always)]
 pub fn offset_origin(position: Vec3, normal: Vec3, towards: Vec3) -> Vec3 {
-    let n = if towards.dot(normal) < 0.0 { -normal } else { normal };
+    let n = if towards.dot(normal) < 0.0 {
+        -normal
+    } else {
+        normal
+    };
     let mut out = position;
     for axis in 0..3 {
         let p = position[axis];
         let ulps = (INT_SCALE * n[axis]) as i32;
-        let stepped = f32::from_bits((p.to_bits() as i32).wrapping_add(if p < 0.0 { -ulps } else { ulps }) as u32);
-        out[axis] = if p.abs() < ORIGIN_REGION { p + FLOAT_SCALE * n[axis] } else { stepped };
+        let stepped =
+            f32::from_bits(
+                (p.to_bits() as i32).wrapping_add(if p < 0.0 { -ulps } else { ulps }) as u32,
+            );
+        out[axis] = if p.abs() < ORIGIN_REGION {
+            p + FLOAT_SCALE * n[axis]
+        } else {
+            stepped
+        };
     }
     out
 }
@@ -74,7 +85,11 @@ mod tests {
 
     #[test]
     fn hit_point_matches_ray_parameter() {
-        let v = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        let v = [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
         let o = Vec3::new(0.1, 0.2, 5.0);
         let p = hit_point(v, o, Vec3::NEG_Z);
         assert!((p.position - Vec3::new(0.1, 0.2, 0.0)).length() < 1e-6);
@@ -91,6 +106,9 @@ mod tests {
             assert_eq!((up.x, up.z), (p.x, p.z), "tangential coordinates untouched");
         }
         let on_plane = offset_origin(Vec3::new(5.0, 0.0, 5.0), Vec3::Y, Vec3::Y);
-        assert!(on_plane.y > 0.0, "a point exactly on a plane through the origin still moves");
+        assert!(
+            on_plane.y > 0.0,
+            "a point exactly on a plane through the origin still moves"
+        );
     }
 }

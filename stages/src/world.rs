@@ -4,13 +4,13 @@
 use crate::camera::Camera;
 use crate::lights::{LightTriangle, Lights, triangle_area};
 use glam::{Vec3, Vec3A};
+use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
-use obvhs::BvhBuildParams;
 use std::time::{Duration, Instant};
 
 /// Triangle index of a ray that hit nothing.
@@ -123,7 +123,11 @@ impl World {
         }
         for (i, t) in scene.triangles.iter().enumerate() {
             if t.material as usize >= scene.materials.len() {
-                return Err(WorldError::BadMaterial(i, t.material, scene.materials.len()));
+                return Err(WorldError::BadMaterial(
+                    i,
+                    t.material,
+                    scene.materials.len(),
+                ));
             }
         }
         let lights = Lights::new(
@@ -174,15 +178,22 @@ impl World {
         let surfaces = order
             .iter()
             .map(in_order)
-            .map(|t| Surface { normal: geometric_normal(t.positions), material: t.material })
+            .map(|t| Surface {
+                normal: geometric_normal(t.positions),
+                material: t.material,
+            })
             .collect();
-        let shading_normals = scene.triangles.iter().any(|t| t.normals.is_some()).then(|| {
-            order
-                .iter()
-                .map(in_order)
-                .map(|t| t.normals.unwrap_or([geometric_normal(t.positions); 3]))
-                .collect()
-        });
+        let shading_normals = scene
+            .triangles
+            .iter()
+            .any(|t| t.normals.is_some())
+            .then(|| {
+                order
+                    .iter()
+                    .map(in_order)
+                    .map(|t| t.normals.unwrap_or([geometric_normal(t.positions); 3]))
+                    .collect()
+            });
         Ok(Self {
             camera,
             accel,
@@ -211,7 +222,11 @@ impl World {
             Accel::Wide(bvh) => bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)),
             Accel::Binary(bvh) => bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)),
         };
-        if found { (hit.t, hit.primitive_id) } else { (f32::INFINITY, NO_HIT) }
+        if found {
+            (hit.t, hit.primitive_id)
+        } else {
+            (f32::INFINITY, NO_HIT)
+        }
     }
 
     /// Whether anything lies along `ray` within its [tmin, tmax].

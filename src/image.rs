@@ -1,0 +1,148 @@
+//! Linear RGB images: the EXR the renderer writes and `compare` reads, and the sRGB PNG
+//! preview.
+
+use anyhow::{Context, Result, bail};
+use std::io::BufWriter;
+use std::path::Path;
+
+/// A linear-RGB f32 image, row-major from the top-left pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Pixel values, `width * height` of them.
+    pub pixels: Vec<[f32; 3]>,
+}
+
+impl Image {
+    /// An all-black image.
+    pub fn black(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            pixels: vec![[0.0; 3]; width as usize * height as usize],
+        }
+    }
+
+    /// The pixel at (x, y).
+    pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
+        self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// Sets the pixel at (x, y).
+    pub fn set(&mut self, x: u32, y: u32, value: [f32; 3]) {
+        self.pixels[y as usize * self.width as usize + x as usize] = value;
+    }
+
+    /// Per-channel mean over all pixels.
+    pub fn mean(&self) -> [f64; 3] {
+        let mut sum = [0.0f64; 3];
+        for p in &self.pixels {
+            for c in 0..3 {
+                sum[c] += f64::from(p[c]);
+            }
+        }
+        sum.map(|s| s / self.pixels.len().max(1) as f64)
+    }
+
+    /// Writes a linear RGB f32 OpenEXR file.
+    pub fn write_exr(&self, path: &Path) -> Result<()> {
+        exr::prelude::write_rgb_file(path, self.width as usize, self.height as usize, |x, y| {
+            let p = self.pixels[y * self.width as usize + x];
+            (p[0], p[1], p[2])
+        })
+        .with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    /// Reads the first RGB(A) layer of an OpenEXR file.
+    pub fn read_exr(path: &Path) -> Result<Self> {
+        let image = exr::prelude::read_first_rgba_layer_from_file(
+            path,
+            |resolution, _| Image::black(resolution.width() as u32, resolution.height() as u32),
+            |image: &mut Image, position, (r, g, b, _a): (f32, f32, f32, f32)| {
+                image.set(position.x() as u32, position.y() as u32, [r, g, b]);
+            },
+        )
+        .with_context(|| format!("cannot read EXR file {}", path.display()))?;
+        Ok(image.layer_data.channel_data.pixels)
+    }
+
+    /// Writes an 8-bit sRGB PNG preview (values clamped to [0, 1], then sRGB-encoded).
+    pub fn write_png(&self, path: &Path) -> Result<()> {
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        let mut encoder = png::Encoder::new(BufWriter::new(file), self.width, self.height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        let bytes: Vec<u8> = self
+            .pixels
+            .iter()
+            .flat_map(|p| p.map(encode_srgb))
+            .collect();
+        let mut writer = encoder
+            .write_header()
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        writer
+            .write_image_data(&bytes)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        writer
+            .finish()
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    /// Fails unless `other` has the same resolution.
+    pub fn check_same_size(&self, other: &Image) -> Result<()> {
+        if (self.width, self.height) != (other.width, other.height) {
+            bail!(
+                "images differ in size: {}x{} vs {}x{}",
+                self.width,
+                self.height,
+                other.width,
+                other.height
+            );
+        }
+        Ok(())
+    }
+}
+
+/// A linear value as an 8-bit sRGB code (IEC 61966-2-1 transfer function).
+pub fn encode_srgb(linear: f32) -> u8 {
+    let v = if linear.is_nan() {
+        0.0
+    } else {
+        linear.clamp(0.0, 1.0)
+    };
+    let encoded = if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
+    (encoded * 255.0 + 0.5) as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_endpoints_and_midpoint() {
+        assert_eq!(encode_srgb(0.0), 0);
+        assert_eq!(encode_srgb(1.0), 255);
+        assert_eq!(encode_srgb(0.214_041), 128);
+        assert_eq!(encode_srgb(f32::NAN), 0);
+    }
+
+    #[test]
+    fn exr_round_trip_is_exact() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("a.exr");
+        let mut image = Image::black(3, 2);
+        image.set(2, 1, [1.5, -0.25, 1e-7]);
+        image.set(0, 0, [18.387, 13.9873, 6.75357]);
+        image.write_exr(&path).expect("write");
+        assert_eq!(Image::read_exr(&path).expect("read"), image);
+    }
+}

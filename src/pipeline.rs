@@ -1,0 +1,254 @@
+//! The wave loop: which stages run, in what order, on which batch, on which thread.
+//!
+//! DESIGN.md's lesson from pbrt-v4, Cycles and Dr.Jit is that a CPU wavefront streaming a
+//! million paths' state through DRAM at every stage loses to a per-path loop. So each
+//! worker owns a cache-sized batch (a tile of pixels × a run of sample indices, a few
+//! thousand paths, its queues well inside the 2 MiB L2) and runs it through every stage
+//! until its last path ends; the stages stay bulk kernels over that batch. The batch size
+//! was picked by the sweep in BENCHMARKS.md.
+//!
+//! Determinism: a path's arithmetic depends only on its own random numbers, a tile's film
+//! is written by one worker at a time, and the accumulate stage adds each pixel's samples
+//! in increasing sample order, pass after pass. So the film's bits depend on
+//! (scene, spp, seed) only: not on the thread count nor on the batch size.
+
+use crate::film::Film;
+use crate::profile::{Profile, Stage};
+use anyhow::{Context, Result};
+use crossbeam::utils::CachePadded;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::sync::Mutex;
+use std::time::Instant;
+use wavepath_stages::accumulate::accumulate;
+use wavepath_stages::compact::compact;
+use wavepath_stages::estimator::{Cosine, Estimator, EstimatorKind, Lecture};
+use wavepath_stages::film::FilmTile;
+use wavepath_stages::generate::generate;
+use wavepath_stages::intersect::intersect;
+use wavepath_stages::occlude::occlude;
+use wavepath_stages::queue::{HitQueue, PathQueue, ShadowQueue};
+use wavepath_stages::shade::shade;
+use wavepath_stages::world::World;
+
+/// Default paths per batch (the sweep in BENCHMARKS.md).
+pub const DEFAULT_BATCH_PATHS: usize = 4096;
+/// At most this many sample indices of a pixel go into one batch, and one pass renders
+/// this many samples of every pixel.
+pub const SAMPLES_PER_PASS: u32 = 16;
+
+/// How to render.
+#[derive(Clone, Copy, Debug)]
+pub struct RenderSettings {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of the random numbers.
+    pub seed: u64,
+    /// Worker threads.
+    pub threads: usize,
+    /// The estimator.
+    pub estimator: EstimatorKind,
+    /// Paths end after this many vertices (`u32::MAX`: only Russian roulette ends them).
+    pub max_depth: u32,
+    /// Target number of paths per batch.
+    pub batch_paths: usize,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            spp: 16,
+            seed: 0,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            estimator: EstimatorKind::default(),
+            max_depth: u32::MAX,
+            batch_paths: DEFAULT_BATCH_PATHS,
+        }
+    }
+}
+
+/// Progress after a pass.
+#[derive(Clone, Copy, Debug)]
+pub struct PassProgress {
+    /// Passes finished.
+    pub done: u32,
+    /// Passes in all.
+    pub total: u32,
+    /// Samples per pixel finished.
+    pub spp_done: u32,
+    /// Seconds since the render began.
+    pub seconds: f64,
+}
+
+/// What a render produced.
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    /// The per-pixel sums.
+    pub film: Film,
+    /// Per-stage counts and worker-seconds.
+    pub profile: Profile,
+    /// Wall time of the render (scene loading and BVH build excluded).
+    pub seconds: f64,
+    /// Paths traced (pixels × spp).
+    pub paths: u64,
+}
+
+impl RenderOutput {
+    /// Rays traced: closest-hit plus shadow rays.
+    pub fn rays(&self) -> u64 {
+        self.profile.closest_rays() + self.profile.shadow_rays()
+    }
+}
+
+/// One worker's queues, allocated once per render.
+struct Scratch {
+    paths: PathQueue,
+    hits: HitQueue,
+    shadows: ShadowQueue,
+    finished: Vec<Vec3>,
+    profile: Profile,
+}
+
+impl Scratch {
+    fn new(capacity: usize) -> Self {
+        Self {
+            paths: PathQueue::with_capacity(capacity),
+            hits: HitQueue::with_capacity(capacity),
+            shadows: ShadowQueue::with_capacity(capacity),
+            finished: vec![Vec3::ZERO; capacity],
+            profile: Profile::default(),
+        }
+    }
+}
+
+/// The batch shape for `settings`: (samples per pass, tile side in pixels).
+pub fn batch_shape(settings: &RenderSettings) -> (u32, u32) {
+    let samples = settings.spp.clamp(1, SAMPLES_PER_PASS);
+    let side = ((settings.batch_paths.max(1) as f64 / f64::from(samples))
+        .sqrt()
+        .round() as u32)
+        .max(1);
+    (samples, side)
+}
+
+/// Renders `world` with `settings`, calling `on_pass` after every pass.
+pub fn render(
+    world: &World,
+    settings: &RenderSettings,
+    mut on_pass: impl FnMut(PassProgress),
+) -> Result<RenderOutput> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads.max(1))
+        .build()
+        .context("cannot start the worker threads")?;
+    let (samples_per_pass, side) = batch_shape(settings);
+    let capacity = (side * side * samples_per_pass) as usize;
+    let mut film = Film::new(world.camera.width(), world.camera.height(), side);
+    let scratch: Vec<CachePadded<Mutex<Scratch>>> = (0..pool.current_num_threads())
+        .map(|_| CachePadded::new(Mutex::new(Scratch::new(capacity))))
+        .collect();
+    let passes = settings.spp.div_ceil(samples_per_pass);
+
+    let start = Instant::now();
+    for pass in 0..passes {
+        let first = pass * samples_per_pass;
+        let samples = samples_per_pass.min(settings.spp - first);
+        pool.install(|| {
+            film.tiles.par_iter_mut().for_each(|tile| {
+                // Each worker only ever locks its own scratch, so the lock is never contended.
+                let worker = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+                let mut guard = scratch[worker]
+                    .lock()
+                    .unwrap_or_else(|poisoned| poisoned.into_inner());
+                match settings.estimator {
+                    EstimatorKind::Lecture => {
+                        trace_batch::<Lecture>(world, settings, tile, first, samples, &mut guard)
+                    }
+                    EstimatorKind::Cosine => {
+                        trace_batch::<Cosine>(world, settings, tile, first, samples, &mut guard)
+                    }
+                }
+            });
+        });
+        on_pass(PassProgress {
+            done: pass + 1,
+            total: passes,
+            spp_done: first + samples,
+            seconds: start.elapsed().as_secs_f64(),
+        });
+    }
+    let seconds = start.elapsed().as_secs_f64();
+
+    let mut profile = Profile::default();
+    for s in &scratch {
+        profile.merge(
+            &s.lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner())
+                .profile,
+        );
+    }
+    let paths = u64::from(world.camera.width())
+        * u64::from(world.camera.height())
+        * u64::from(settings.spp);
+    Ok(RenderOutput {
+        film,
+        profile,
+        seconds,
+        paths,
+    })
+}
+
+/// Runs one batch (samples `first .. first + samples` of every pixel of `tile`) through
+/// every stage until its last path has ended, then into the film.
+fn trace_batch<E: Estimator>(
+    world: &World,
+    settings: &RenderSettings,
+    tile: &mut FilmTile,
+    first: u32,
+    samples: u32,
+    s: &mut Scratch,
+) {
+    let Scratch {
+        paths,
+        hits,
+        shadows,
+        finished,
+        profile,
+    } = s;
+    let t = Instant::now();
+    generate(
+        &world.camera,
+        tile.tile,
+        first,
+        samples,
+        settings.seed,
+        paths,
+    );
+    let batch = paths.len();
+    profile.record(Stage::Generate, t, batch, batch);
+
+    let mut bounce = 0;
+    while !paths.is_empty() {
+        let n = paths.len();
+        let t = Instant::now();
+        intersect(world, paths, hits);
+        profile.record(Stage::Intersect, t, n, n);
+
+        let t = Instant::now();
+        let shaded = shade::<E>(world, bounce, paths, hits, shadows);
+        profile.record(Stage::Shade, t, n, shaded.shadow_rays);
+
+        let t = Instant::now();
+        let unblocked = occlude(world, shadows, paths);
+        profile.record(Stage::Occlude, t, shaded.shadow_rays, unblocked);
+
+        let t = Instant::now();
+        let counts = compact::<E>(bounce, settings.max_depth, paths, finished);
+        profile.record(Stage::Compact, t, n, counts.survived);
+        bounce += 1;
+    }
+
+    let t = Instant::now();
+    accumulate(&finished[..batch], tile);
+    profile.record(Stage::Accumulate, t, batch, batch);
+}

@@ -1,0 +1,164 @@
+//! Per-stage counts and times, and the table `--profile` prints.
+//!
+//! Each bulk stage call is timed with one `Instant` pair and adds its items in and out; a
+//! worker keeps its own [`Profile`] and the driver sums them after the render. Seconds are
+//! therefore summed over workers (CPU-seconds of stage work); the table divides them by
+//! the thread count to set them beside the render's wall time.
+
+use serde::Serialize;
+use std::time::Instant;
+use wavepath_stages::queue::{HitQueue, PathQueue, ShadowQueue};
+
+/// The stages of the pipeline, in the order a wave runs them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Camera rays.
+    Generate,
+    /// Closest hits.
+    Intersect,
+    /// Emission, NEE, continuation.
+    Shade,
+    /// Shadow rays.
+    Occlude,
+    /// Russian roulette and compaction.
+    Compact,
+    /// Film sums.
+    Accumulate,
+}
+
+impl Stage {
+    /// Every stage, in pipeline order.
+    pub const ALL: [Stage; 6] = [
+        Stage::Generate,
+        Stage::Intersect,
+        Stage::Shade,
+        Stage::Occlude,
+        Stage::Compact,
+        Stage::Accumulate,
+    ];
+
+    /// The stage's name in tables and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Generate => "generate",
+            Stage::Intersect => "intersect",
+            Stage::Shade => "shade",
+            Stage::Occlude => "occlude",
+            Stage::Compact => "compact",
+            Stage::Accumulate => "accumulate",
+        }
+    }
+
+    /// Bytes of queue data the stage reads and writes per item in, from the queue layouts.
+    pub fn bytes_per_item(self) -> usize {
+        const V3: usize = 12;
+        match self {
+            // Writes a whole path.
+            Stage::Generate => PathQueue::ITEM_BYTES,
+            // Reads origin + direction, writes a hit.
+            Stage::Intersect => 2 * V3 + HitQueue::ITEM_BYTES,
+            // Reads the hit and the path, writes the path's ray and throughput, and a shadow ray.
+            Stage::Shade => {
+                HitQueue::ITEM_BYTES + PathQueue::ITEM_BYTES + 3 * V3 + ShadowQueue::ITEM_BYTES
+            }
+            // Reads a shadow ray, updates a radiance.
+            Stage::Occlude => ShadowQueue::ITEM_BYTES + 2 * V3,
+            // Reads a path, writes it (survivor) or its radiance (ended).
+            Stage::Compact => 2 * PathQueue::ITEM_BYTES,
+            // Reads a radiance, updates sums (2 × 3 f64) and a count.
+            Stage::Accumulate => V3 + 2 * 2 * 24 + 4,
+        }
+    }
+}
+
+/// Counts and time of one stage.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StageStat {
+    /// Bulk calls.
+    pub calls: u64,
+    /// Items the calls took.
+    pub items_in: u64,
+    /// Items the calls produced.
+    pub items_out: u64,
+    /// Nanoseconds inside the calls, summed over workers.
+    pub nanos: u64,
+}
+
+/// Counts and times of every stage.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Profile {
+    /// Indexed by `Stage as usize`.
+    pub stages: [StageStat; 6],
+}
+
+impl Profile {
+    /// Records one call of `stage` that began at `start`.
+    #[inline]
+    pub fn record(&mut self, stage: Stage, start: Instant, items_in: usize, items_out: usize) {
+        let s = &mut self.stages[stage as usize];
+        s.calls += 1;
+        s.items_in += items_in as u64;
+        s.items_out += items_out as u64;
+        s.nanos += start.elapsed().as_nanos() as u64;
+    }
+
+    /// Adds `other` into `self`.
+    pub fn merge(&mut self, other: &Profile) {
+        for (a, b) in self.stages.iter_mut().zip(other.stages.iter()) {
+            a.calls += b.calls;
+            a.items_in += b.items_in;
+            a.items_out += b.items_out;
+            a.nanos += b.nanos;
+        }
+    }
+
+    /// The stage's record.
+    pub fn get(&self, stage: Stage) -> &StageStat {
+        &self.stages[stage as usize]
+    }
+
+    /// Closest-hit rays traced (camera and continuation rays).
+    pub fn closest_rays(&self) -> u64 {
+        self.get(Stage::Intersect).items_in
+    }
+
+    /// Shadow rays traced.
+    pub fn shadow_rays(&self) -> u64 {
+        self.get(Stage::Occlude).items_in
+    }
+
+    /// The `--profile` table; stage seconds are worker-seconds divided by `threads`.
+    pub fn table(&self, render_seconds: f64, threads: usize) -> String {
+        let mut out = format!(
+            "{:<11} {:>8} {:>13} {:>13} {:>9} {:>6} {:>11} {:>7}\n",
+            "stage", "calls", "items in", "items out", "seconds", "%", "Mitems/s", "B/item"
+        );
+        let mut covered = 0.0;
+        for stage in Stage::ALL {
+            let s = self.get(stage);
+            let seconds = s.nanos as f64 * 1e-9 / threads.max(1) as f64;
+            covered += seconds;
+            out += &format!(
+                "{:<11} {:>8} {:>13} {:>13} {:>9.3} {:>5.1}% {:>11.2} {:>7}\n",
+                stage.name(),
+                s.calls,
+                s.items_in,
+                s.items_out,
+                seconds,
+                100.0 * seconds / render_seconds.max(1e-12),
+                s.items_in as f64 / seconds.max(1e-12) * 1e-6,
+                stage.bytes_per_item()
+            );
+        }
+        out += &format!(
+            "{:<11} {:>8} {:>13} {:>13} {:>9.3} {:>5.1}%   (stage time per thread / render time)\n",
+            "all stages",
+            "",
+            "",
+            "",
+            covered,
+            100.0 * covered / render_seconds.max(1e-12)
+        );
+        out
+    }
+}

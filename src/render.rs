@@ -1,0 +1,78 @@
+//! From a scene path and the user's overrides to a built world and render settings: the
+//! part of `wavepath render` that tests and benchmarks share with the CLI.
+
+use crate::pipeline::RenderSettings;
+use crate::scene::{self, Scene};
+use anyhow::{Result, anyhow, bail};
+use std::path::Path;
+use std::time::Instant;
+use wavepath_stages::estimator::EstimatorKind;
+use wavepath_stages::world::{BvhKind, World};
+
+/// Settings the user gives on the command line, over the scene file's.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Overrides {
+    /// Samples per pixel.
+    pub spp: Option<u32>,
+    /// Random seed.
+    pub seed: Option<u64>,
+    /// Image width.
+    pub width: Option<u32>,
+    /// Image height.
+    pub height: Option<u32>,
+    /// Worker threads.
+    pub threads: Option<usize>,
+    /// Estimator.
+    pub estimator: Option<EstimatorKind>,
+    /// Maximum path vertices.
+    pub max_depth: Option<u32>,
+    /// Paths per batch.
+    pub batch_paths: Option<usize>,
+    /// BVH layout.
+    pub bvh: Option<BvhKind>,
+}
+
+/// A scene ready to render.
+pub struct Prepared {
+    /// The loaded scene file.
+    pub scene: Scene,
+    /// The compiled scene.
+    pub world: World,
+    /// How to render it.
+    pub settings: RenderSettings,
+    /// Seconds spent reading files and building the world (BVH included).
+    pub load_seconds: f64,
+}
+
+/// Loads `path`, applies `overrides`, builds the world.
+pub fn prepare(path: &Path, overrides: &Overrides) -> Result<Prepared> {
+    let start = Instant::now();
+    let scene = scene::load(path)?;
+    let width = overrides.width.unwrap_or(scene.width);
+    let height = overrides.height.unwrap_or(scene.height);
+    let spp = overrides.spp.unwrap_or(scene.spp);
+    if width == 0 || height == 0 {
+        bail!("resolution must be positive, got {width}x{height}");
+    }
+    if spp == 0 {
+        bail!("spp must be positive");
+    }
+    let camera = scene.camera(width, height)?;
+    let world = World::build(&scene.input, camera, overrides.bvh.unwrap_or_default())
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let defaults = RenderSettings::default();
+    let settings = RenderSettings {
+        spp,
+        seed: overrides.seed.unwrap_or(scene.seed),
+        threads: overrides.threads.unwrap_or(defaults.threads).max(1),
+        estimator: overrides.estimator.unwrap_or_default(),
+        max_depth: overrides.max_depth.unwrap_or(defaults.max_depth),
+        batch_paths: overrides.batch_paths.unwrap_or(defaults.batch_paths),
+    };
+    Ok(Prepared {
+        scene,
+        world,
+        settings,
+        load_seconds: start.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,200 @@
+//! Scene files in, [`wavepath_stages::world::World`] inputs out: a `scene.toml` with its
+//! OBJ/MTL meshes, or a bare OBJ framed by a default camera.
+
+pub mod file;
+pub mod mtl;
+pub mod obj;
+
+use anyhow::{Context, Result, bail};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+use wavepath_stages::camera::Camera;
+use wavepath_stages::world::SceneInput;
+
+/// A loaded scene, ready to build a world from.
+#[derive(Debug)]
+pub struct Scene {
+    /// Triangles and materials.
+    pub input: SceneInput,
+    /// The camera as the file describes it (or the default framing).
+    pub view: View,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Random seed.
+    pub seed: u64,
+    /// The name default outputs are called by.
+    pub name: String,
+    /// Non-fatal problems found while loading, for the user.
+    pub warnings: Vec<String>,
+}
+
+/// Where the camera is and what it sees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// Eye position.
+    pub origin: Vec3,
+    /// Point looked at.
+    pub target: Vec3,
+    /// Up direction.
+    pub up: Vec3,
+    /// Vertical field of view in degrees.
+    pub vfov: f32,
+}
+
+impl Scene {
+    /// The camera for this scene's view at `width` × `height`.
+    pub fn camera(&self, width: u32, height: u32) -> Result<Camera> {
+        let v = &self.view;
+        Camera::look_at(v.origin, v.target, v.up, v.vfov, width, height).context("invalid camera")
+    }
+}
+
+/// Loads a `.toml` scene file or a bare `.obj`.
+pub fn load(path: &Path) -> Result<Scene> {
+    let is_toml = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    if is_toml {
+        load_toml(path)
+    } else {
+        load_bare_obj(path)
+    }
+}
+
+fn load_toml(path: &Path) -> Result<Scene> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read scene file {}", path.display()))?;
+    let (file, unknown) = file::parse(&text)
+        .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.to_string().trim_end()))?;
+    let mut warnings: Vec<String> = unknown
+        .iter()
+        .map(|k| format!("{}: unknown key `{k}` ignored", path.display()))
+        .collect();
+    if file.mesh.is_empty() {
+        bail!(
+            "{}: no [[mesh]] entry: a scene needs at least one OBJ",
+            path.display()
+        );
+    }
+    let width = positive(file.film.width, "film.width", path)?;
+    let height = positive(file.film.height, "film.height", path)?;
+    let spp = positive(file.render.spp, "render.spp", path)?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let objs: Vec<PathBuf> = file.mesh.iter().map(|m| dir.join(&m.obj)).collect();
+    let input = load_meshes(&objs, &mut warnings)?;
+    let view = match &file.camera {
+        Some(c) => View {
+            origin: c.origin.into(),
+            target: c.target.into(),
+            up: c.up.into(),
+            vfov: c.vfov,
+        },
+        None => framing(&input),
+    };
+    Ok(Scene {
+        input,
+        view,
+        width,
+        height,
+        spp,
+        seed: file.render.seed,
+        name: default_name(path),
+        warnings,
+    })
+}
+
+fn load_bare_obj(path: &Path) -> Result<Scene> {
+    let mut warnings = Vec::new();
+    let input = load_meshes(&[path.to_path_buf()], &mut warnings)?;
+    let view = framing(&input);
+    let side = file::DEFAULT_RESOLUTION as u32;
+    Ok(Scene {
+        input,
+        view,
+        width: side,
+        height: side,
+        spp: file::DEFAULT_SPP as u32,
+        seed: 0,
+        name: default_name(path),
+        warnings,
+    })
+}
+
+fn load_meshes(objs: &[PathBuf], warnings: &mut Vec<String>) -> Result<SceneInput> {
+    let mut input = SceneInput::default();
+    let mut degenerate = 0;
+    for obj in objs {
+        let mesh = obj::load(obj, input.materials.len() as u32)?;
+        degenerate += mesh.degenerate;
+        warnings.extend(mesh.warnings);
+        input.triangles.extend(mesh.triangles);
+        input.materials.extend(mesh.materials);
+    }
+    if degenerate > 0 {
+        warnings.push(format!(
+            "skipped {degenerate} degenerate (zero-area) triangle(s)"
+        ));
+    }
+    if input.triangles.is_empty() {
+        bail!(
+            "{}: no triangles to render",
+            objs.iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(input)
+}
+
+fn positive(value: i64, key: &str, path: &Path) -> Result<u32> {
+    match u32::try_from(value) {
+        Ok(v) if v > 0 => Ok(v),
+        _ => bail!(
+            "{}: `{key}` must be a positive integer, got {value}",
+            path.display()
+        ),
+    }
+}
+
+/// The default output name: the folder's name for `…/name/scene.toml`, else the file stem.
+pub fn default_name(path: &Path) -> String {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "render".into());
+    if stem == "scene" {
+        if let Some(folder) = path
+            .canonicalize()
+            .ok()
+            .as_deref()
+            .and_then(Path::parent)
+            .and_then(Path::file_name)
+        {
+            return folder.to_string_lossy().into_owned();
+        }
+    }
+    stem
+}
+
+/// The default camera: looking down −z at the bounding box's centre, from far enough that
+/// the bounding sphere fills the default vertical field of view.
+pub fn framing(input: &SceneInput) -> View {
+    let (lo, hi) = input.triangles.iter().flat_map(|t| t.positions).fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(p), hi.max(p)),
+    );
+    let centre = 0.5 * (lo + hi);
+    let radius = (0.5 * (hi - lo).length()).max(1e-6);
+    let distance = radius / (0.5 * file::DEFAULT_VFOV.to_radians()).sin();
+    View {
+        origin: centre + Vec3::Z * distance,
+        target: centre,
+        up: Vec3::Y,
+        vfov: file::DEFAULT_VFOV,
+    }
+}

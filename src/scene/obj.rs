@@ -1,0 +1,159 @@
+//! OBJ/MTL files, through tobj, into validated triangles and Lambertian materials.
+
+use super::mtl;
+use anyhow::{Context, Result, anyhow, bail};
+use glam::Vec3;
+use std::cell::RefCell;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+use wavepath_stages::world::{InputTriangle, Material};
+
+/// Reflectance of the material given to faces without one (and to every face when the MTL
+/// is missing): a mid grey.
+pub const DEFAULT_REFLECTANCE: f32 = 0.5;
+
+/// The triangles and materials of one OBJ file.
+#[derive(Debug, Default)]
+pub struct ObjMesh {
+    /// Non-degenerate, finite triangles; material indices are offset as asked.
+    pub triangles: Vec<InputTriangle>,
+    /// The file's materials, in MTL order, then the default grey.
+    pub materials: Vec<Material>,
+    /// Zero-area triangles that were skipped.
+    pub degenerate: usize,
+    /// Problems that do not stop the render (a missing MTL, say).
+    pub warnings: Vec<String>,
+}
+
+/// Loads `path`, numbering its materials from `material_offset`.
+pub fn load(path: &Path, material_offset: u32) -> Result<ObjMesh> {
+    let text =
+        std::fs::read(path).with_context(|| format!("cannot read OBJ file {}", path.display()))?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mtl_problem: RefCell<Option<String>> = RefCell::new(None);
+    let mtl_missing: RefCell<Option<PathBuf>> = RefCell::new(None);
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+
+    let (models, materials) = tobj::load_obj_buf(&mut Cursor::new(text), &options, |mtl_name| {
+        let mtl_path = dir.join(mtl_name);
+        let Ok(mtl_text) = std::fs::read_to_string(&mtl_path) else {
+            *mtl_missing.borrow_mut() = Some(mtl_path);
+            return Err(tobj::LoadError::OpenFileFailed);
+        };
+        if let Some(problem) = mtl::first_problem(&mtl_text) {
+            *mtl_problem.borrow_mut() = Some(format!("{}: {problem}", mtl_path.display()));
+            return Err(tobj::LoadError::MaterialParseError);
+        }
+        tobj::load_mtl_buf(&mut Cursor::new(mtl_text)).map_err(|e| {
+            *mtl_problem.borrow_mut() = Some(format!("{}: {e}", mtl_path.display()));
+            e
+        })
+    })
+    .map_err(|e| anyhow!("{}: OBJ parse error: {e}", path.display()))?;
+
+    if let Some(problem) = mtl_problem.into_inner() {
+        bail!("malformed MTL file {problem}");
+    }
+    let mut mesh = ObjMesh::default();
+    let loaded = match materials {
+        Ok(m) => m,
+        Err(_) => {
+            if let Some(missing) = mtl_missing.into_inner() {
+                mesh.warnings.push(format!(
+                    "{}: material library {} not found; using a grey Lambertian (ρ = {DEFAULT_REFLECTANCE}) for every face",
+                    path.display(),
+                    missing.display()
+                ));
+            }
+            Vec::new()
+        }
+    };
+    mesh.materials = loaded
+        .iter()
+        .map(|m| Material {
+            reflectance: Vec3::from(m.diffuse.unwrap_or([DEFAULT_REFLECTANCE; 3])),
+            emission: Vec3::from(m.emissive.unwrap_or([0.0; 3])),
+        })
+        .collect();
+    let default_material = material_offset + mesh.materials.len() as u32;
+    mesh.materials.push(Material {
+        reflectance: Vec3::splat(DEFAULT_REFLECTANCE),
+        emission: Vec3::ZERO,
+    });
+
+    for model in &models {
+        let m = &model.mesh;
+        let positions = vec3s(&m.positions)
+            .with_context(|| format!("{}: object '{}'", path.display(), model.name))?;
+        let normals = vec3s(&m.normals)
+            .with_context(|| format!("{}: object '{}'", path.display(), model.name))?;
+        let has_normals = !m.normal_indices.is_empty() && m.normal_indices.len() == m.indices.len();
+        let material = match m.material_id {
+            Some(id) if id < loaded.len() => material_offset + id as u32,
+            _ => default_material,
+        };
+        for (f, corner) in m.indices.chunks_exact(3).enumerate() {
+            let corner_positions = lookup(&positions, corner).ok_or_else(|| {
+                anyhow!(
+                    "{}: object '{}': face index out of range",
+                    path.display(),
+                    model.name
+                )
+            })?;
+            if triangle_area_twice(corner_positions) == 0.0 {
+                mesh.degenerate += 1;
+                continue;
+            }
+            let corner_normals = if has_normals {
+                let n = lookup(&normals, &m.normal_indices[3 * f..3 * f + 3]).ok_or_else(|| {
+                    anyhow!(
+                        "{}: object '{}': normal index out of range",
+                        path.display(),
+                        model.name
+                    )
+                })?;
+                // A zero normal cannot shade: fall back to the face's own.
+                (n.iter().all(|v| v.length_squared() > 0.0)).then(|| n.map(Vec3::normalize))
+            } else {
+                None
+            };
+            mesh.triangles.push(InputTriangle {
+                positions: corner_positions,
+                normals: corner_normals,
+                material,
+            });
+        }
+    }
+    Ok(mesh)
+}
+
+/// Groups a flat coordinate list into vectors, refusing NaN and infinity.
+fn vec3s(flat: &[f32]) -> Result<Vec<Vec3>> {
+    if let Some(i) = flat.iter().position(|v| !v.is_finite()) {
+        bail!(
+            "vertex data has a NaN or infinite value (coordinate {})",
+            i / 3 + 1
+        );
+    }
+    Ok(flat.chunks_exact(3).map(Vec3::from_slice).collect())
+}
+
+/// The three vectors a face's indices name, or `None` if one is out of range.
+fn lookup(values: &[Vec3], indices: &[u32]) -> Option<[Vec3; 3]> {
+    Some([
+        *values.get(indices[0] as usize)?,
+        *values.get(indices[1] as usize)?,
+        *values.get(indices[2] as usize)?,
+    ])
+}
+
+/// Twice the area, computed so that degenerate means exactly zero or not finite.
+fn triangle_area_twice(v: [Vec3; 3]) -> f32 {
+    let a = (v[1] - v[0]).cross(v[2] - v[0]).length();
+    if a.is_finite() { a } else { 0.0 }
+}
