@@ -1,0 +1,105 @@
+//! Helpers shared by the integration tests: scenes built in memory and statistics of films.
+#![allow(dead_code)]
+
+use glam::Vec3;
+use std::path::PathBuf;
+use wavepath::film::Film;
+use wavepath::pipeline::{RenderOutput, RenderSettings, render};
+use wavepath_stages::camera::Camera;
+use wavepath_stages::world::{BvhKind, InputTriangle, Material, SceneInput, World};
+
+/// Path of a file under the repository's `scenes/`.
+pub fn scene_path(relative: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes").join(relative)
+}
+
+/// The six faces of the cube [-1, 1]³ as twelve triangles wound so that their
+/// counter-clockwise normals point inwards, all with material 0.
+///
+/// The faces below are listed counter-clockwise seen from *outside*; each is emitted in
+/// reverse order (a, d, c, b) so that its winding normal points into the cube.
+pub fn inward_cube() -> Vec<InputTriangle> {
+    let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let faces = [
+        [c(-1., -1., -1.), c(1., -1., -1.), c(1., -1., 1.), c(-1., -1., 1.)], // floor
+        [c(-1., 1., -1.), c(-1., 1., 1.), c(1., 1., 1.), c(1., 1., -1.)],     // ceiling
+        [c(-1., -1., -1.), c(-1., 1., -1.), c(1., 1., -1.), c(1., -1., -1.)], // back, z = −1
+        [c(-1., -1., 1.), c(1., -1., 1.), c(1., 1., 1.), c(-1., 1., 1.)],     // front, z = +1
+        [c(-1., -1., -1.), c(-1., -1., 1.), c(-1., 1., 1.), c(-1., 1., -1.)], // left, x = −1
+        [c(1., -1., -1.), c(1., 1., -1.), c(1., 1., 1.), c(1., -1., 1.)],     // right, x = +1
+    ];
+    faces
+        .iter()
+        .flat_map(|[a, b, c, d]| {
+            [
+                InputTriangle { positions: [*a, *d, *c], normals: None, material: 0 },
+                InputTriangle { positions: [*a, *c, *b], normals: None, material: 0 },
+            ]
+        })
+        .collect()
+}
+
+/// The white furnace: a closed cube whose every face has albedo `rho` and emits `le`.
+pub fn furnace(rho: f32, le: f32) -> SceneInput {
+    SceneInput {
+        triangles: inward_cube(),
+        materials: vec![Material { reflectance: Vec3::splat(rho), emission: Vec3::splat(le) }],
+    }
+}
+
+/// A camera inside the unit cube, off-centre so rays meet faces, edges and corners.
+pub fn inside_camera(width: u32, height: u32) -> Camera {
+    Camera::look_at(Vec3::new(0.2, -0.1, 0.3), Vec3::new(-0.5, 0.3, -1.0), Vec3::Y, 100.0, width, height)
+        .expect("valid camera")
+}
+
+/// Renders `input` through the full pipeline.
+pub fn render_input(input: &SceneInput, camera: Camera, settings: &RenderSettings) -> RenderOutput {
+    let world = World::build(input, camera, BvhKind::Wide).expect("world builds");
+    render(&world, settings, |_| {}).expect("render runs")
+}
+
+/// The mean of every sample of a film and its standard error, per channel, treating all
+/// samples as draws from one distribution (true when every pixel has the same expectation).
+pub fn pooled_mean(film: &Film) -> ([f64; 3], [f64; 3]) {
+    let (mut sum, mut sum_sq, mut n) = ([0.0f64; 3], [0.0f64; 3], 0.0f64);
+    film.for_each_pixel(|_, _, s, s2, count| {
+        for c in 0..3 {
+            sum[c] += s[c];
+            sum_sq[c] += s2[c];
+        }
+        n += f64::from(count);
+    });
+    let mean = sum.map(|s| s / n);
+    let se = [0, 1, 2].map(|c| ((sum_sq[c] / n - mean[c] * mean[c]) * n / (n - 1.0) / n).sqrt());
+    (mean, se)
+}
+
+/// Per block of `block` × `block` pixels and per channel: the mean of the block's pixel
+/// means and its standard error (from each pixel's own sample variance).
+pub fn block_means(film: &Film, block: u32) -> Vec<([f64; 3], [f64; 3])> {
+    let bw = film.width.div_ceil(block);
+    let bh = film.height.div_ceil(block);
+    let mut acc = vec![([0.0f64; 3], [0.0f64; 3], 0.0f64); (bw * bh) as usize];
+    film.for_each_pixel(|x, y, s, s2, count| {
+        let n = f64::from(count);
+        let entry = &mut acc[((y / block) * bw + x / block) as usize];
+        for c in 0..3 {
+            let mean = s[c] / n;
+            let var = (s2[c] / n - mean * mean) * n / (n - 1.0);
+            entry.0[c] += mean;
+            entry.1[c] += var / n;
+        }
+        entry.2 += 1.0;
+    });
+    acc.into_iter()
+        .map(|(mean_sum, var_sum, pixels)| (mean_sum.map(|m| m / pixels), var_sum.map(|v| v.sqrt() / pixels)))
+        .collect()
+}
+
+/// Renders into row-major per-pixel (Σ, Σ², count) so films with different tilings compare.
+pub fn row_major_sums(film: &Film) -> Vec<([f64; 3], [f64; 3], u32)> {
+    let mut out = vec![([0.0; 3], [0.0; 3], 0); (film.width * film.height) as usize];
+    film.for_each_pixel(|x, y, s, s2, n| out[(y * film.width + x) as usize] = (s, s2, n));
+    out
+}

@@ -1,0 +1,111 @@
+//! The white furnace: inside a closed box whose every face has albedo ρ and emits Le, the
+//! radiance is Le + ρ·Le + ρ²·Le + … = Le / (1 − ρ) in every direction, exactly. Any
+//! energy lost or gained (a biased roulette, a light leak at an edge, a wrong pdf) shows.
+//!
+//! Each check compares the mean of all samples with the exact value within 4 standard
+//! errors of that mean, estimated from the samples themselves.
+
+mod common;
+
+use common::{furnace, inside_camera, inward_cube, pooled_mean, render_input};
+use wavepath::pipeline::RenderSettings;
+use wavepath_stages::estimator::{EstimatorKind, LECTURE_P_RR};
+
+const LE: f32 = 0.5;
+
+fn check_furnace(estimator: EstimatorKind, rho: f32, max_depth: u32, spp: u32, expected: f64) {
+    let settings = RenderSettings { spp, seed: 11, threads: 2, estimator, max_depth, ..Default::default() };
+    let out = render_input(&furnace(rho, LE), inside_camera(16, 16), &settings);
+    assert_eq!(out.film.dropped(), 0, "no NaN/Inf in a furnace");
+    let (mean, se) = pooled_mean(&out.film);
+    for c in 0..3 {
+        assert!(se[c] > 0.0, "a Monte Carlo estimate has some noise");
+        let z = (mean[c] - expected) / se[c];
+        assert!(
+            z.abs() < 4.0,
+            "{estimator:?} ρ={rho} depth≤{max_depth}: channel {c} mean {} vs exact {expected} (se {}, z {z:.2})",
+            mean[c],
+            se[c]
+        );
+    }
+}
+
+fn exact_unbounded(rho: f32) -> f64 {
+    f64::from(LE) / (1.0 - f64::from(rho))
+}
+
+/// Le · (1 + ρ + … + ρ^D): emission seen, plus D vertices' next-event estimates.
+fn exact_depth(rho: f32, depth: u32) -> f64 {
+    (0..=depth).map(|k| f64::from(LE) * f64::from(rho).powi(k as i32)).sum()
+}
+
+#[test]
+fn furnace_cosine_rho_0_5_equals_le_over_one_minus_rho() {
+    check_furnace(EstimatorKind::Cosine, 0.5, u32::MAX, 256, exact_unbounded(0.5));
+}
+
+#[test]
+fn furnace_cosine_rho_0_9_equals_le_over_one_minus_rho() {
+    check_furnace(EstimatorKind::Cosine, 0.9, u32::MAX, 256, exact_unbounded(0.9));
+}
+
+#[test]
+fn furnace_lecture_rho_0_5_equals_le_over_one_minus_rho() {
+    check_furnace(EstimatorKind::Lecture, 0.5, u32::MAX, 256, exact_unbounded(0.5));
+}
+
+/// At ρ = 0.9 the lecture estimator's variance is infinite (see the test below), so no
+/// standard error exists for its unbounded estimate. Capping the path at D vertices keeps
+/// every moment finite and the expectation exact, Le · Σ_{k≤D} ρ^k, so the same estimator
+/// (its P_RR = 0.8 roulette included) is checked depth by depth towards Le / (1 − ρ).
+#[test]
+fn furnace_lecture_rho_0_9_equals_its_exact_value_at_every_depth_cap() {
+    for depth in [1, 3, 6] {
+        check_furnace(EstimatorKind::Lecture, 0.9, depth, 512, exact_depth(0.9, depth));
+    }
+}
+
+#[test]
+fn furnace_cosine_depth_caps_equal_partial_sums() {
+    for depth in [1, 2, 5] {
+        check_furnace(EstimatorKind::Cosine, 0.9, depth, 128, exact_depth(0.9, depth));
+    }
+}
+
+/// Why the test above caps depth: with uniform hemisphere sampling the per-bounce weight is
+/// w = 2ρ·cos θ / P_RR with probability P_RR, so E[w²] = 4ρ² / (3 P_RR). Above 1 the
+/// second moment of the path's product of weights grows geometrically with depth: the
+/// variance is infinite. For ρ = 0.9 and P_RR = 0.8 it is 1.35; the threshold albedo is
+/// √(3 P_RR / 4) ≈ 0.775. The closed form is checked against a Monte Carlo estimate of
+/// E[w²] from the estimator's own warp.
+#[test]
+fn lecture_per_bounce_second_moment_exceeds_one_at_rho_0_9() {
+    use glam::Vec2;
+    use wavepath_stages::estimator::{Estimator, Lecture};
+    use wavepath_stages::rng::{path_key, uniform};
+    let (rho, p) = (0.9f64, f64::from(LECTURE_P_RR));
+    let n = 400_000u32;
+    let (mut sum, mut sum_sq) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        let key = path_key(5, i, 0);
+        let (_, factor) = Lecture::sample_continuation(Vec2::new(uniform(key, 0), uniform(key, 1)));
+        // Survives with probability P_RR, then carries ρ · factor / P_RR.
+        let w2 = p * (rho * f64::from(factor) / p).powi(2);
+        sum += w2;
+        sum_sq += w2 * w2;
+    }
+    let mean = sum / f64::from(n);
+    let se = ((sum_sq / f64::from(n) - mean * mean) / f64::from(n)).sqrt();
+    let closed_form = 4.0 * rho * rho / (3.0 * p);
+    assert!((mean - closed_form).abs() < 4.0 * se, "E[w²] {mean} vs {closed_form} ± {se}");
+    assert!(closed_form > 1.0 && mean - 4.0 * se > 1.0);
+}
+
+#[test]
+fn inward_cube_normals_point_inwards() {
+    for t in inward_cube() {
+        let n = wavepath_stages::world::geometric_normal(t.positions);
+        let centroid = (t.positions[0] + t.positions[1] + t.positions[2]) / 3.0;
+        assert!(n.dot(-centroid) > 0.0, "normal {n} at {centroid} points out");
+    }
+}
