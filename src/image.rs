@@ -131,7 +131,8 @@ mod tests {
     fn srgb_endpoints_and_midpoint() {
         assert_eq!(encode_srgb(0.0), 0);
         assert_eq!(encode_srgb(1.0), 255);
-        assert_eq!(encode_srgb(0.214_041), 128);
+        // Code 128 is ((128/255 + 0.055) / 1.055)^2.4 = 0.215 86 linear.
+        assert_eq!(encode_srgb(0.215_86), 128);
         assert_eq!(encode_srgb(f32::NAN), 0);
     }
 

@@ -142,10 +142,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
     if overrides.batch_paths == Some(0) {
         bail!("--batch must be positive");
     }
-    let prepared = prepare(&args.scene, &overrides)?;
-    for w in &prepared.scene.warnings {
-        eprintln!("warning: {w}");
-    }
+    let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from(format!("{}.exr", prepared.scene.name)));

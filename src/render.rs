@@ -44,10 +44,12 @@ pub struct Prepared {
     pub load_seconds: f64,
 }
 
-/// Loads `path`, applies `overrides`, builds the world.
-pub fn prepare(path: &Path, overrides: &Overrides) -> Result<Prepared> {
+/// Loads `path`, applies `overrides`, builds the world. `warn` hears each non-fatal problem
+/// as soon as loading finds it, so a warning is not lost when a later step fails.
+pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -> Result<Prepared> {
     let start = Instant::now();
     let scene = scene::load(path)?;
+    scene.warnings.iter().for_each(|w| warn(w));
     let width = overrides.width.unwrap_or(scene.width);
     let height = overrides.height.unwrap_or(scene.height);
     let spp = overrides.spp.unwrap_or(scene.spp);

@@ -8,7 +8,12 @@ use wavepath::pipeline::render;
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 
-fn sums(threads: usize, batch: usize, seed: u64, estimator: EstimatorKind) -> Vec<([f64; 3], [f64; 3], u32)> {
+fn sums(
+    threads: usize,
+    batch: usize,
+    seed: u64,
+    estimator: EstimatorKind,
+) -> Vec<([f64; 3], [f64; 3], u32)> {
     let overrides = Overrides {
         spp: Some(24),
         seed: Some(seed),
@@ -19,18 +24,34 @@ fn sums(threads: usize, batch: usize, seed: u64, estimator: EstimatorKind) -> Ve
         estimator: Some(estimator),
         ..Default::default()
     };
-    let prepared = prepare(&scene_path("cornell-box/scene.toml"), &overrides).expect("scene loads");
-    row_major_sums(&render(&prepared.world, &prepared.settings, |_| {}).expect("renders").film)
+    let prepared =
+        prepare(&scene_path("cornell-box/scene.toml"), &overrides, |_| {}).expect("scene loads");
+    row_major_sums(
+        &render(&prepared.world, &prepared.settings, |_| {})
+            .expect("renders")
+            .film,
+    )
 }
 
 fn bits(v: &[([f64; 3], [f64; 3], u32)]) -> Vec<u64> {
-    v.iter().flat_map(|(s, s2, n)| s.iter().chain(s2).map(|x| x.to_bits()).chain([u64::from(*n)])).collect()
+    v.iter()
+        .flat_map(|(s, s2, n)| {
+            s.iter()
+                .chain(s2)
+                .map(|x| x.to_bits())
+                .chain([u64::from(*n)])
+        })
+        .collect()
 }
 
 #[test]
 fn one_and_two_threads_give_identical_pixels() {
     for e in EstimatorKind::ALL {
-        assert_eq!(bits(&sums(1, 4096, 3, e)), bits(&sums(2, 4096, 3, e)), "{e:?}");
+        assert_eq!(
+            bits(&sums(1, 4096, 3, e)),
+            bits(&sums(2, 4096, 3, e)),
+            "{e:?}"
+        );
     }
 }
 
@@ -38,7 +59,11 @@ fn one_and_two_threads_give_identical_pixels() {
 fn batch_size_does_not_change_the_pixels() {
     let reference = bits(&sums(2, 4096, 3, EstimatorKind::Cosine));
     for batch in [1, 100, 777, 65536] {
-        assert_eq!(bits(&sums(2, batch, 3, EstimatorKind::Cosine)), reference, "batch {batch}");
+        assert_eq!(
+            bits(&sums(2, batch, 3, EstimatorKind::Cosine)),
+            reference,
+            "batch {batch}"
+        );
     }
 }
 
@@ -48,5 +73,9 @@ fn same_seed_twice_is_identical_and_different_seeds_differ() {
     assert_eq!(a, bits(&sums(2, 4096, 9, EstimatorKind::Cosine)));
     let b = bits(&sums(2, 4096, 10, EstimatorKind::Cosine));
     let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
-    assert!(differing > a.len() / 2, "only {differing} of {} values differ", a.len());
+    assert!(
+        differing > a.len() / 2,
+        "only {differing} of {} values differ",
+        a.len()
+    );
 }

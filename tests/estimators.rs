@@ -20,8 +20,11 @@ fn cornell_box_lecture_and_cosine_agree_within_combined_standard_error() {
             estimator: Some(estimator),
             ..Default::default()
         };
-        let prepared = prepare(&scene_path("cornell-box/scene.toml"), &overrides).expect("scene loads");
-        render(&prepared.world, &prepared.settings, |_| {}).expect("renders").film
+        let prepared = prepare(&scene_path("cornell-box/scene.toml"), &overrides, |_| {})
+            .expect("scene loads");
+        render(&prepared.world, &prepared.settings, |_| {})
+            .expect("renders")
+            .film
     };
     let lecture = block_means(&film_of(EstimatorKind::Lecture, 1), 8);
     let cosine = block_means(&film_of(EstimatorKind::Cosine, 2), 8);
@@ -34,7 +37,12 @@ fn cornell_box_lecture_and_cosine_agree_within_combined_standard_error() {
             assert!(se > 0.0);
             let z = (ma[c] - mb[c]) / se;
             worst = worst.max(z.abs());
-            assert!(z.abs() < 4.0, "block {block} channel {c}: lecture {} vs cosine {} (se {se}, z {z:.2})", ma[c], mb[c]);
+            assert!(
+                z.abs() < 4.0,
+                "block {block} channel {c}: lecture {} vs cosine {} (se {se}, z {z:.2})",
+                ma[c],
+                mb[c]
+            );
         }
     }
     eprintln!("largest |z| over 48 block-channel comparisons: {worst:.2}");

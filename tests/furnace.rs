@@ -14,7 +14,14 @@ use wavepath_stages::estimator::{EstimatorKind, LECTURE_P_RR};
 const LE: f32 = 0.5;
 
 fn check_furnace(estimator: EstimatorKind, rho: f32, max_depth: u32, spp: u32, expected: f64) {
-    let settings = RenderSettings { spp, seed: 11, threads: 2, estimator, max_depth, ..Default::default() };
+    let settings = RenderSettings {
+        spp,
+        seed: 11,
+        threads: 2,
+        estimator,
+        max_depth,
+        ..Default::default()
+    };
     let out = render_input(&furnace(rho, LE), inside_camera(16, 16), &settings);
     assert_eq!(out.film.dropped(), 0, "no NaN/Inf in a furnace");
     let (mean, se) = pooled_mean(&out.film);
@@ -36,22 +43,42 @@ fn exact_unbounded(rho: f32) -> f64 {
 
 /// Le · (1 + ρ + … + ρ^D): emission seen, plus D vertices' next-event estimates.
 fn exact_depth(rho: f32, depth: u32) -> f64 {
-    (0..=depth).map(|k| f64::from(LE) * f64::from(rho).powi(k as i32)).sum()
+    (0..=depth)
+        .map(|k| f64::from(LE) * f64::from(rho).powi(k as i32))
+        .sum()
 }
 
 #[test]
 fn furnace_cosine_rho_0_5_equals_le_over_one_minus_rho() {
-    check_furnace(EstimatorKind::Cosine, 0.5, u32::MAX, 256, exact_unbounded(0.5));
+    check_furnace(
+        EstimatorKind::Cosine,
+        0.5,
+        u32::MAX,
+        256,
+        exact_unbounded(0.5),
+    );
 }
 
 #[test]
 fn furnace_cosine_rho_0_9_equals_le_over_one_minus_rho() {
-    check_furnace(EstimatorKind::Cosine, 0.9, u32::MAX, 256, exact_unbounded(0.9));
+    check_furnace(
+        EstimatorKind::Cosine,
+        0.9,
+        u32::MAX,
+        256,
+        exact_unbounded(0.9),
+    );
 }
 
 #[test]
 fn furnace_lecture_rho_0_5_equals_le_over_one_minus_rho() {
-    check_furnace(EstimatorKind::Lecture, 0.5, u32::MAX, 256, exact_unbounded(0.5));
+    check_furnace(
+        EstimatorKind::Lecture,
+        0.5,
+        u32::MAX,
+        256,
+        exact_unbounded(0.5),
+    );
 }
 
 /// At ρ = 0.9 the lecture estimator's variance is infinite (see the test below), so no
@@ -61,14 +88,26 @@ fn furnace_lecture_rho_0_5_equals_le_over_one_minus_rho() {
 #[test]
 fn furnace_lecture_rho_0_9_equals_its_exact_value_at_every_depth_cap() {
     for depth in [1, 3, 6] {
-        check_furnace(EstimatorKind::Lecture, 0.9, depth, 512, exact_depth(0.9, depth));
+        check_furnace(
+            EstimatorKind::Lecture,
+            0.9,
+            depth,
+            512,
+            exact_depth(0.9, depth),
+        );
     }
 }
 
 #[test]
 fn furnace_cosine_depth_caps_equal_partial_sums() {
     for depth in [1, 2, 5] {
-        check_furnace(EstimatorKind::Cosine, 0.9, depth, 128, exact_depth(0.9, depth));
+        check_furnace(
+            EstimatorKind::Cosine,
+            0.9,
+            depth,
+            128,
+            exact_depth(0.9, depth),
+        );
     }
 }
 
@@ -97,7 +136,10 @@ fn lecture_per_bounce_second_moment_exceeds_one_at_rho_0_9() {
     let mean = sum / f64::from(n);
     let se = ((sum_sq / f64::from(n) - mean * mean) / f64::from(n)).sqrt();
     let closed_form = 4.0 * rho * rho / (3.0 * p);
-    assert!((mean - closed_form).abs() < 4.0 * se, "E[w²] {mean} vs {closed_form} ± {se}");
+    assert!(
+        (mean - closed_form).abs() < 4.0 * se,
+        "E[w²] {mean} vs {closed_form} ± {se}"
+    );
     assert!(closed_form > 1.0 && mean - 4.0 * se > 1.0);
 }
 
@@ -106,6 +148,9 @@ fn inward_cube_normals_point_inwards() {
     for t in inward_cube() {
         let n = wavepath_stages::world::geometric_normal(t.positions);
         let centroid = (t.positions[0] + t.positions[1] + t.positions[2]) / 3.0;
-        assert!(n.dot(-centroid) > 0.0, "normal {n} at {centroid} points out");
+        assert!(
+            n.dot(-centroid) > 0.0,
+            "normal {n} at {centroid} points out"
+        );
     }
 }

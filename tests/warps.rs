@@ -6,7 +6,8 @@ use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::PI;
 use wavepath_stages::rng::{path_key, uniform};
 use wavepath_stages::warp::{
-    UNIFORM_HEMISPHERE_PDF, cosine_hemisphere, cosine_hemisphere_pdf, uniform_hemisphere, uniform_triangle,
+    UNIFORM_HEMISPHERE_PDF, cosine_hemisphere, cosine_hemisphere_pdf, uniform_hemisphere,
+    uniform_triangle,
 };
 
 const SAMPLES: u32 = 1_000_000;
@@ -59,11 +60,23 @@ fn hemisphere_bin_probabilities(integral_in_z: impl Fn(f64, f64) -> f64) -> Vec<
 /// (dω = dz dφ).
 fn hemisphere_integral(pdf_of_z: impl Fn(f64) -> f64) -> f64 {
     let steps = 100_000;
-    (0..steps).map(|i| pdf_of_z((i as f64 + 0.5) / steps as f64)).sum::<f64>() / steps as f64 * 2.0 * PI
+    (0..steps)
+        .map(|i| pdf_of_z((i as f64 + 0.5) / steps as f64))
+        .sum::<f64>()
+        / steps as f64
+        * 2.0
+        * PI
 }
 
-fn check_hemisphere_warp(warp: impl Fn(Vec2) -> Vec3, pdf_of_z: impl Fn(f64) -> f64, integral_in_z: impl Fn(f64, f64) -> f64) {
-    assert!((hemisphere_integral(&pdf_of_z) - 1.0).abs() < 1e-6, "density integrates to 1");
+fn check_hemisphere_warp(
+    warp: impl Fn(Vec2) -> Vec3,
+    pdf_of_z: impl Fn(f64) -> f64,
+    integral_in_z: impl Fn(f64, f64) -> f64,
+) {
+    assert!(
+        (hemisphere_integral(&pdf_of_z) - 1.0).abs() < 1e-6,
+        "density integrates to 1"
+    );
 
     let mut counts = vec![0u64; Z * P];
     // The Monte Carlo estimate of the hemisphere's solid angle, E[1/pdf] = 2π.
@@ -81,7 +94,10 @@ fn check_hemisphere_warp(warp: impl Fn(Vec2) -> Vec3, pdf_of_z: impl Fn(f64) -> 
     let se = ((sum_sq / n - mean * mean) / n).sqrt();
     // The densities are f32: allow their own rounding (a few ulps) besides 4σ.
     let rounding = 2.0 * PI * 4.0 * f64::from(f32::EPSILON);
-    assert!((mean - 2.0 * PI).abs() <= 4.0 * se + rounding, "E[1/pdf] = {mean} ± {se}, want 2π");
+    assert!(
+        (mean - 2.0 * PI).abs() <= 4.0 * se + rounding,
+        "E[1/pdf] = {mean} ± {se}, want 2π"
+    );
 
     let p = chi_square_p_value(&counts, &hemisphere_bin_probabilities(integral_in_z));
     assert!(p > ALPHA, "chi-square rejects the warp: p = {p}");
@@ -89,7 +105,11 @@ fn check_hemisphere_warp(warp: impl Fn(Vec2) -> Vec3, pdf_of_z: impl Fn(f64) -> 
 
 #[test]
 fn uniform_hemisphere_matches_its_density() {
-    check_hemisphere_warp(uniform_hemisphere, |_| f64::from(UNIFORM_HEMISPHERE_PDF), |z0, z1| (z1 - z0) / (2.0 * PI));
+    check_hemisphere_warp(
+        uniform_hemisphere,
+        |_| f64::from(UNIFORM_HEMISPHERE_PDF),
+        |z0, z1| (z1 - z0) / (2.0 * PI),
+    );
 }
 
 #[test]
@@ -110,7 +130,10 @@ fn uniform_triangle_is_uniform_over_the_triangle() {
     for i in 0..SAMPLES {
         let b = uniform_triangle(unit_square(i));
         assert!(b.x >= 0.0 && b.y >= 0.0 && b.x + b.y <= 1.0 + 1e-6, "{b}");
-        let (ci, cj) = (((b.x as f64) * M as f64) as usize, ((b.y as f64) * M as f64) as usize);
+        let (ci, cj) = (
+            ((b.x as f64) * M as f64) as usize,
+            ((b.y as f64) * M as f64) as usize,
+        );
         counts[ci.min(M - 1) * M + cj.min(M - 1)] += 1;
     }
     let triangle_area = 0.5;
@@ -133,7 +156,10 @@ fn uniform_triangle_is_uniform_over_the_triangle() {
             }
         }
     }
-    assert!((expected.iter().sum::<f64>() - 1.0).abs() < 1e-12, "density integrates to 1");
+    assert!(
+        (expected.iter().sum::<f64>() - 1.0).abs() < 1e-12,
+        "density integrates to 1"
+    );
     let p = chi_square_p_value(&observed, &expected);
     assert!(p > ALPHA, "chi-square rejects the warp: p = {p}");
 }

@@ -105,7 +105,10 @@ impl Default for RenderSection {
 pub fn parse(text: &str) -> Result<(SceneFile, Vec<String>), toml::de::Error> {
     let deserializer = toml::Deserializer::parse(text)?;
     let mut unknown = Vec::new();
-    let scene = serde_ignored::deserialize(deserializer, |path| unknown.push(path.to_string()))?;
+    // serde_ignored writes `?` for the `Some` of an optional section: not part of the key.
+    let scene = serde_ignored::deserialize(deserializer, |path| {
+        unknown.push(path.to_string().replace(".?", ""))
+    })?;
     Ok((scene, unknown))
 }
 

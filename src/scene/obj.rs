@@ -49,9 +49,8 @@ pub fn load(path: &Path, material_offset: u32) -> Result<ObjMesh> {
             *mtl_problem.borrow_mut() = Some(format!("{}: {problem}", mtl_path.display()));
             return Err(tobj::LoadError::MaterialParseError);
         }
-        tobj::load_mtl_buf(&mut Cursor::new(mtl_text)).map_err(|e| {
+        tobj::load_mtl_buf(&mut Cursor::new(mtl_text)).inspect_err(|e| {
             *mtl_problem.borrow_mut() = Some(format!("{}: {e}", mtl_path.display()));
-            e
         })
     })
     .map_err(|e| anyhow!("{}: OBJ parse error: {e}", path.display()))?;

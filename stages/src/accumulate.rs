@@ -16,9 +16,13 @@ pub fn accumulate(finished: &[Vec3], film: &mut FilmTile) -> u64 {
         }
         let p = slot % pixels;
         let value = radiance.as_dvec3().to_array();
-        for c in 0..3 {
-            film.sum[p][c] += value[c];
-            film.sum_sq[p][c] += value[c] * value[c];
+        for ((sum, sum_sq), v) in film.sum[p]
+            .iter_mut()
+            .zip(film.sum_sq[p].iter_mut())
+            .zip(value)
+        {
+            *sum += v;
+            *sum_sq += v * v;
         }
         film.count[p] += 1;
     }

@@ -10,7 +10,9 @@ use wavepath_stages::world::{BvhKind, InputTriangle, Material, SceneInput, World
 
 /// Path of a file under the repository's `scenes/`.
 pub fn scene_path(relative: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes").join(relative)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(relative)
 }
 
 /// The six faces of the cube [-1, 1]³ as twelve triangles wound so that their
@@ -21,19 +23,57 @@ pub fn scene_path(relative: &str) -> PathBuf {
 pub fn inward_cube() -> Vec<InputTriangle> {
     let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let faces = [
-        [c(-1., -1., -1.), c(1., -1., -1.), c(1., -1., 1.), c(-1., -1., 1.)], // floor
-        [c(-1., 1., -1.), c(-1., 1., 1.), c(1., 1., 1.), c(1., 1., -1.)],     // ceiling
-        [c(-1., -1., -1.), c(-1., 1., -1.), c(1., 1., -1.), c(1., -1., -1.)], // back, z = −1
-        [c(-1., -1., 1.), c(1., -1., 1.), c(1., 1., 1.), c(-1., 1., 1.)],     // front, z = +1
-        [c(-1., -1., -1.), c(-1., -1., 1.), c(-1., 1., 1.), c(-1., 1., -1.)], // left, x = −1
-        [c(1., -1., -1.), c(1., 1., -1.), c(1., 1., 1.), c(1., -1., 1.)],     // right, x = +1
+        [
+            c(-1., -1., -1.),
+            c(1., -1., -1.),
+            c(1., -1., 1.),
+            c(-1., -1., 1.),
+        ], // floor
+        [
+            c(-1., 1., -1.),
+            c(-1., 1., 1.),
+            c(1., 1., 1.),
+            c(1., 1., -1.),
+        ], // ceiling
+        [
+            c(-1., -1., -1.),
+            c(-1., 1., -1.),
+            c(1., 1., -1.),
+            c(1., -1., -1.),
+        ], // back, z = −1
+        [
+            c(-1., -1., 1.),
+            c(1., -1., 1.),
+            c(1., 1., 1.),
+            c(-1., 1., 1.),
+        ], // front, z = +1
+        [
+            c(-1., -1., -1.),
+            c(-1., -1., 1.),
+            c(-1., 1., 1.),
+            c(-1., 1., -1.),
+        ], // left, x = −1
+        [
+            c(1., -1., -1.),
+            c(1., 1., -1.),
+            c(1., 1., 1.),
+            c(1., -1., 1.),
+        ], // right, x = +1
     ];
     faces
         .iter()
         .flat_map(|[a, b, c, d]| {
             [
-                InputTriangle { positions: [*a, *d, *c], normals: None, material: 0 },
-                InputTriangle { positions: [*a, *c, *b], normals: None, material: 0 },
+                InputTriangle {
+                    positions: [*a, *d, *c],
+                    normals: None,
+                    material: 0,
+                },
+                InputTriangle {
+                    positions: [*a, *c, *b],
+                    normals: None,
+                    material: 0,
+                },
             ]
         })
         .collect()
@@ -43,14 +83,24 @@ pub fn inward_cube() -> Vec<InputTriangle> {
 pub fn furnace(rho: f32, le: f32) -> SceneInput {
     SceneInput {
         triangles: inward_cube(),
-        materials: vec![Material { reflectance: Vec3::splat(rho), emission: Vec3::splat(le) }],
+        materials: vec![Material {
+            reflectance: Vec3::splat(rho),
+            emission: Vec3::splat(le),
+        }],
     }
 }
 
 /// A camera inside the unit cube, off-centre so rays meet faces, edges and corners.
 pub fn inside_camera(width: u32, height: u32) -> Camera {
-    Camera::look_at(Vec3::new(0.2, -0.1, 0.3), Vec3::new(-0.5, 0.3, -1.0), Vec3::Y, 100.0, width, height)
-        .expect("valid camera")
+    Camera::look_at(
+        Vec3::new(0.2, -0.1, 0.3),
+        Vec3::new(-0.5, 0.3, -1.0),
+        Vec3::Y,
+        100.0,
+        width,
+        height,
+    )
+    .expect("valid camera")
 }
 
 /// Renders `input` through the full pipeline.
@@ -93,7 +143,12 @@ pub fn block_means(film: &Film, block: u32) -> Vec<([f64; 3], [f64; 3])> {
         entry.2 += 1.0;
     });
     acc.into_iter()
-        .map(|(mean_sum, var_sum, pixels)| (mean_sum.map(|m| m / pixels), var_sum.map(|v| v.sqrt() / pixels)))
+        .map(|(mean_sum, var_sum, pixels)| {
+            (
+                mean_sum.map(|m| m / pixels),
+                var_sum.map(|v| v.sqrt() / pixels),
+            )
+        })
         .collect()
 }
 

@@ -1,0 +1,242 @@
+//! Every kind of bad input ends in a clear one-line error naming the file and the problem,
+//! with a nonzero exit: never a panic, never a hang. Warnings do not stop the render.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const MTL: &str = "newmtl white\nKd 0.8 0.8 0.8\nnewmtl light\nKd 0.5 0.5 0.5\nKe 10 10 10\n";
+/// A floor and a small light above it, facing down.
+const OBJ: &str = "mtllib scene.mtl
+v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1
+v -0.2 1 -0.2\nv 0.2 1 -0.2\nv 0.2 1 0.2\nv -0.2 1 0.2
+usemtl white\nf 1 4 3\nf 1 3 2
+usemtl light\nf 5 6 7\nf 5 7 8
+";
+const TOML: &str = "[camera]\norigin = [0, 0.5, 3]\ntarget = [0, 0.3, 0]\n[film]\nwidth = 4\nheight = 4\n[render]\nspp = 1\n[[mesh]]\nobj = \"scene.obj\"\n";
+
+struct Case {
+    dir: tempfile::TempDir,
+}
+
+impl Case {
+    /// A scene directory with the good files, then `changes` applied (name, contents).
+    fn new(changes: &[(&str, Option<&str>)]) -> Self {
+        let dir = tempfile::tempdir().expect("tempdir");
+        for (name, text) in [("scene.mtl", MTL), ("scene.obj", OBJ), ("scene.toml", TOML)] {
+            std::fs::write(dir.path().join(name), text).expect("write");
+        }
+        for (name, text) in changes {
+            let path = dir.path().join(name);
+            match text {
+                Some(t) => std::fs::write(&path, t).expect("write"),
+                None => std::fs::remove_file(&path).expect("remove"),
+            }
+        }
+        Self { dir }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn render(&self, scene: &str, extra: &[&str]) -> Output {
+        run(&self.path(scene), self.dir.path(), extra)
+    }
+}
+
+fn run(scene: &Path, cwd: &Path, extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wavepath"))
+        .arg("render")
+        .arg(scene)
+        .args(extra)
+        .current_dir(cwd)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Fails unless the run failed cleanly with an `error:` line containing every needle.
+fn assert_clean_error(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert!(!o.status.success(), "should fail; stderr: {err}");
+    assert!(!err.contains("panicked"), "panicked: {err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .unwrap_or_else(|| panic!("no error line in: {err}"));
+    for needle in needles {
+        assert!(line.contains(needle), "error line lacks `{needle}`: {line}");
+    }
+}
+
+#[test]
+fn good_scene_renders() {
+    let case = Case::new(&[]);
+    let o = case.render("scene.toml", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // `…/NAME/scene.toml` renders to NAME.exr and NAME.png in the current directory.
+    let name = case
+        .dir
+        .path()
+        .file_name()
+        .expect("named")
+        .to_string_lossy()
+        .into_owned();
+    assert!(
+        case.path(&format!("{name}.exr")).is_file() && case.path(&format!("{name}.png")).is_file()
+    );
+}
+
+#[test]
+fn missing_scene_file() {
+    let case = Case::new(&[]);
+    assert_clean_error(
+        &case.render("nope.toml", &[]),
+        &["nope.toml", "cannot read"],
+    );
+}
+
+#[test]
+fn missing_obj_file() {
+    let case = Case::new(&[("scene.obj", None)]);
+    assert_clean_error(
+        &case.render("scene.toml", &[]),
+        &["scene.obj", "cannot read"],
+    );
+}
+
+#[test]
+fn obj_parse_error() {
+    let case = Case::new(&[("scene.obj", Some("v 1 2 banana\nf 1 2 3\n"))]);
+    assert_clean_error(
+        &case.render("scene.toml", &[]),
+        &["scene.obj", "parse error"],
+    );
+}
+
+#[test]
+fn face_index_out_of_range() {
+    let case = Case::new(&[("scene.obj", Some("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"))]);
+    assert_clean_error(&case.render("scene.toml", &[]), &["scene.obj", "out of"]);
+}
+
+#[test]
+fn nan_and_infinite_vertex_data() {
+    for bad in ["nan", "inf", "-inf"] {
+        let obj = format!("v 0 0 0\nv 1 {bad} 0\nv 0 1 0\nf 1 2 3\n");
+        let case = Case::new(&[("scene.obj", Some(&obj))]);
+        assert_clean_error(
+            &case.render("scene.toml", &[]),
+            &["scene.obj", "NaN or infinite"],
+        );
+    }
+}
+
+#[test]
+fn missing_mtl_warns_and_falls_back_to_grey() {
+    // Without its MTL the scene has no emitter left: the warning comes first, then the error.
+    let case = Case::new(&[("scene.mtl", None)]);
+    let o = case.render("scene.toml", &[]);
+    let err = stderr(&o);
+    assert!(
+        err.contains("warning:") && err.contains("scene.mtl") && err.contains("grey"),
+        "{err}"
+    );
+    assert_clean_error(&o, &["no emitters"]);
+}
+
+#[test]
+fn malformed_mtl_is_an_error_not_a_tobj_panic() {
+    for bad in [
+        "newmtl a\nKd 0.5\n",
+        "newmtl a\nKe 1 x 2\n",
+        "newmtl a\nKd 1 1 1\nNs\n",
+    ] {
+        let case = Case::new(&[("scene.mtl", Some(bad))]);
+        assert_clean_error(&case.render("scene.toml", &[]), &["scene.mtl", "line"]);
+    }
+}
+
+#[test]
+fn scene_without_emitters() {
+    let case = Case::new(&[(
+        "scene.mtl",
+        Some("newmtl white\nKd 0.8 0.8 0.8\nnewmtl light\nKd 0.5 0.5 0.5\n"),
+    )]);
+    assert_clean_error(&case.render("scene.toml", &[]), &["no emitters"]);
+}
+
+#[test]
+fn zero_or_negative_resolution_and_spp() {
+    for (key, value) in [
+        ("width = 4", "width = 0"),
+        ("height = 4", "height = -3"),
+        ("spp = 1", "spp = 0"),
+        ("spp = 1", "spp = -8"),
+    ] {
+        let toml = TOML.replace(key, value);
+        let case = Case::new(&[("scene.toml", Some(&toml))]);
+        assert_clean_error(&case.render("scene.toml", &[]), &["scene.toml", "positive"]);
+    }
+    let case = Case::new(&[]);
+    for flag in [["--spp", "0"], ["--width", "0"], ["--height", "0"]] {
+        let o = case.render("scene.toml", &flag);
+        assert!(
+            !o.status.success() && !stderr(&o).contains("panicked"),
+            "{flag:?}: {}",
+            stderr(&o)
+        );
+    }
+    for flag in [["--spp", "-1"], ["--width", "-5"]] {
+        let o = case.render("scene.toml", &flag);
+        assert!(
+            !o.status.success() && !stderr(&o).contains("panicked"),
+            "{flag:?}: {}",
+            stderr(&o)
+        );
+    }
+}
+
+#[test]
+fn malformed_toml() {
+    let case = Case::new(&[("scene.toml", Some("[camera\norigin = [0, 0"))]);
+    assert_clean_error(&case.render("scene.toml", &[]), &["scene.toml"]);
+    let case = Case::new(&[(
+        "scene.toml",
+        Some("[film]\nwidth = \"wide\"\n[[mesh]]\nobj = \"scene.obj\"\n"),
+    )]);
+    assert_clean_error(&case.render("scene.toml", &[]), &["scene.toml"]);
+}
+
+#[test]
+fn unknown_toml_keys_warn_and_render() {
+    let toml = TOML.replace("[film]", "colour = 3\n[film]\nwidht = 9");
+    let case = Case::new(&[("scene.toml", Some(&toml))]);
+    let o = case.render("scene.toml", &[]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("warning:") && err.contains("camera.colour") && err.contains("film.widht"),
+        "{err}"
+    );
+}
+
+#[test]
+fn degenerate_triangles_are_skipped_and_counted() {
+    let obj = format!("{OBJ}v 5 5 5\nf 9 9 9\nf 1 2 1\n");
+    let case = Case::new(&[("scene.obj", Some(&obj))]);
+    let o = case.render("scene.toml", &[]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("skipped 2 degenerate"), "{err}");
+}
+
+#[test]
+fn camera_looking_nowhere() {
+    let toml = TOML.replace("target = [0, 0.3, 0]", "target = [0, 0.5, 3]");
+    let case = Case::new(&[("scene.toml", Some(&toml))]);
+    assert_clean_error(&case.render("scene.toml", &[]), &["camera"]);
+}

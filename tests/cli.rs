@@ -1,0 +1,127 @@
+//! The command line as a newcomer uses it: render writes EXR + PNG and ends stdout with one
+//! JSON summary; a bare OBJ renders with a default camera; compare measures error.
+
+mod common;
+
+use common::scene_path;
+use std::process::Command;
+
+fn wavepath(args: &[&str], cwd: &std::path::Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wavepath"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("runs")
+}
+
+#[test]
+fn render_writes_exr_png_and_a_json_summary_named_after_the_scene_folder() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = scene_path("cornell-box/scene.toml");
+    let o = wavepath(
+        &[
+            "render",
+            scene.to_str().expect("utf-8"),
+            "--spp",
+            "2",
+            "--width",
+            "32",
+            "--height",
+            "24",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.path().join("cornell-box.exr").is_file());
+    assert!(dir.path().join("cornell-box.png").is_file());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let last = stdout.lines().last().expect("a summary line");
+    let summary: serde_json::Value = serde_json::from_str(last).expect("JSON");
+    for key in [
+        "spp",
+        "seconds",
+        "load_seconds",
+        "paths_per_second",
+        "rays_per_second",
+        "nan_or_inf_dropped",
+    ] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}: {last}");
+    }
+    assert_eq!(summary["spp"], 2);
+    assert_eq!(summary["nan_or_inf_dropped"], 0);
+
+    let image =
+        wavepath::image::Image::read_exr(&dir.path().join("cornell-box.exr")).expect("EXR reads");
+    assert_eq!((image.width, image.height), (32, 24));
+}
+
+#[test]
+fn bare_obj_renders_with_the_default_camera_and_is_named_after_the_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let obj = scene_path("cornell-box/cbox.obj");
+    let o = wavepath(
+        &[
+            "render",
+            obj.to_str().expect("utf-8"),
+            "--spp",
+            "1",
+            "--width",
+            "16",
+            "--height",
+            "16",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let image = wavepath::image::Image::read_exr(&dir.path().join("cbox.exr")).expect("EXR reads");
+    assert!(
+        image.mean().iter().all(|&m| m > 0.0),
+        "the framed box is visible and lit"
+    );
+}
+
+#[test]
+fn compare_reports_zero_error_against_itself() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = scene_path("cornell-box/scene.toml");
+    let out = dir.path().join("a.exr");
+    let o = wavepath(
+        &[
+            "render",
+            scene.to_str().expect("utf-8"),
+            "--spp",
+            "1",
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success());
+    let o = wavepath(&["compare", "a.exr", "a.exr", "--json"], dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["all"]["rmse"], 0.0);
+    assert_eq!(v["all"]["relmse"], 0.0);
+}
+
+#[test]
+fn help_explains_every_render_flag() {
+    let o = wavepath(&["render", "--help"], std::path::Path::new("."));
+    let help = String::from_utf8_lossy(&o.stdout);
+    for flag in [
+        "--spp",
+        "--seed",
+        "--threads",
+        "--out",
+        "--estimator",
+        "--width",
+        "--height",
+        "--profile",
+    ] {
+        assert!(help.contains(flag), "--help lacks {flag}");
+    }
+}
