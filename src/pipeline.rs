@@ -237,6 +237,7 @@ fn trace_batch<E: Estimator>(
         let t = Instant::now();
         let shaded = shade::<E>(world, bounce, paths, hits, shadows);
         profile.record(Stage::Shade, t, n, shaded.shadow_rays);
+        profile.missed_rays += shaded.missed as u64;
 
         let t = Instant::now();
         let unblocked = occlude(world, shadows, paths);

@@ -89,6 +89,8 @@ pub struct StageStat {
 pub struct Profile {
     /// Indexed by `Stage as usize`.
     pub stages: [StageStat; 6],
+    /// Closest-hit rays that hit nothing (left the scene).
+    pub missed_rays: u64,
 }
 
 impl Profile {
@@ -110,6 +112,7 @@ impl Profile {
             a.items_out += b.items_out;
             a.nanos += b.nanos;
         }
+        self.missed_rays += other.missed_rays;
     }
 
     /// The stage's record.

@@ -100,6 +100,10 @@ fn check_hemisphere_warp(
     );
 
     let p = chi_square_p_value(&counts, &hemisphere_bin_probabilities(integral_in_z));
+    eprintln!(
+        "E[1/pdf] = {mean:.6} (2π = {:.6}, se {se:.1e}); chi-square p = {p:.3}",
+        2.0 * PI
+    );
     assert!(p > ALPHA, "chi-square rejects the warp: p = {p}");
 }
 
@@ -161,5 +165,9 @@ fn uniform_triangle_is_uniform_over_the_triangle() {
         "density integrates to 1"
     );
     let p = chi_square_p_value(&observed, &expected);
+    eprintln!(
+        "uniform triangle: chi-square p = {p:.3} over {} cells",
+        observed.len()
+    );
     assert!(p > ALPHA, "chi-square rejects the warp: p = {p}");
 }

@@ -2,15 +2,13 @@
 
 use crate::queue::{HitQueue, PathQueue};
 use crate::world::World;
-use obvhs::ray::Ray;
 
 /// Writes the closest hit of each path's ray into `hits` (index-aligned with `paths`).
 pub fn intersect(world: &World, paths: &PathQueue, hits: &mut HitQueue) {
     let n = paths.len();
     hits.set_len(n);
     for i in 0..n {
-        let ray = Ray::new_inf(paths.origin[i].into(), paths.direction[i].into());
-        let (t, triangle) = world.closest_hit(ray);
+        let (t, triangle) = world.closest_hit(paths.origin[i], paths.direction[i]);
         hits.t[i] = t;
         hits.triangle[i] = triangle;
     }

@@ -26,4 +26,5 @@ pub mod rng;
 pub mod shade;
 pub mod surface;
 pub mod warp;
+pub mod watertight;
 pub mod world;

@@ -2,20 +2,13 @@
 
 use crate::queue::{PathQueue, ShadowQueue};
 use crate::world::World;
-use obvhs::ray::Ray;
 
 /// Traces every shadow ray; an unblocked one adds its contribution to its path's radiance.
 /// Returns how many were unblocked.
 pub fn occlude(world: &World, shadows: &ShadowQueue, paths: &mut PathQueue) -> usize {
     let mut unblocked = 0;
     for j in 0..shadows.len() {
-        let ray = Ray::new(
-            shadows.origin[j].into(),
-            shadows.direction[j].into(),
-            0.0,
-            shadows.distance[j],
-        );
-        if !world.occluded(ray) {
+        if !world.occluded(shadows.origin[j], shadows.direction[j], shadows.distance[j]) {
             paths.radiance[shadows.path[j] as usize] += shadows.contribution[j];
             unblocked += 1;
         }

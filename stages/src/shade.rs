@@ -129,8 +129,12 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
             let contribution =
                 throughput * albedo * FRAC_1_PI * light.emission * (geometry * total_light_area);
             if contribution.max_element() > 0.0 {
+                // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing ray aimed
+                // at a point exactly on the emitter's plane would otherwise cross that plane
+                // within rounding error of the point and be counted as blocked.
                 let origin = offset_origin(p, geometric, wi);
-                let span = light.position - origin;
+                let target = offset_origin(light.position, light.normal, -wi);
+                let span = target - origin;
                 let distance = span.length();
                 shadows.push(ShadowItem {
                     origin,

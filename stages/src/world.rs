@@ -3,6 +3,7 @@
 
 use crate::camera::Camera;
 use crate::lights::{LightTriangle, Lights, triangle_area};
+use crate::watertight::ShearedRay;
 use glam::{Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
@@ -213,31 +214,63 @@ impl World {
         [t.v0.into(), t.v1.into(), t.v2.into()]
     }
 
-    /// Closest hit along `ray`: (distance, triangle) or (∞, [`NO_HIT`]).
+    /// Closest hit of the ray from `origin` along the unit `direction`: (distance,
+    /// triangle), or (∞, [`NO_HIT`]). Triangles are tested watertight
+    /// ([`crate::watertight`]), so no ray slips between two of them.
     #[inline(always)]
-    pub fn closest_hit(&self, ray: Ray) -> (f32, u32) {
+    pub fn closest_hit(&self, origin: Vec3, direction: Vec3) -> (f32, u32) {
+        let ray = traversal_ray(origin, direction, f32::INFINITY);
         let mut hit = RayHit::none();
         let tris = &self.triangles;
+        let sheared = ShearedRay::new(ray.origin, ray.direction);
+        let test = |r: &Ray, id: usize| sheared.intersect(&tris[id], r.tmin, r.tmax);
         let found = match &self.accel {
-            Accel::Wide(bvh) => bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)),
-            Accel::Binary(bvh) => bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)),
+            Accel::Wide(bvh) => bvh.ray_traverse(ray, &mut hit, test),
+            Accel::Binary(bvh) => bvh.ray_traverse(ray, &mut hit, test),
         };
         if found {
-            (hit.t, hit.primitive_id)
+            (hit.t - TRAVERSAL_BACKOFF, hit.primitive_id)
         } else {
             (f32::INFINITY, NO_HIT)
         }
     }
 
-    /// Whether anything lies along `ray` within its [tmin, tmax].
+    /// Whether anything lies on the segment from `origin` along the unit `direction` up to
+    /// `distance`.
     #[inline(always)]
-    pub fn occluded(&self, ray: Ray) -> bool {
+    pub fn occluded(&self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
+        let ray = traversal_ray(origin, direction, distance);
         let tris = &self.triangles;
+        let sheared = ShearedRay::new(ray.origin, ray.direction);
+        let test = |r: &Ray, id: usize| sheared.intersect(&tris[id], r.tmin, r.tmax);
         !match &self.accel {
-            Accel::Wide(bvh) => bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r)),
-            Accel::Binary(bvh) => bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r)),
+            Accel::Wide(bvh) => bvh.ray_traverse_miss(ray, test),
+            Accel::Binary(bvh) => bvh.ray_traverse_miss(ray, test),
         }
     }
+}
+
+/// How far behind its origin a ray handed to obvhs starts.
+///
+/// obvhs 0.4's CWBVH node test clamps a child box's entry distance to an absolute 1e-4
+/// rather than to the ray's `tmin` (`cwbvh/node.rs:142`, `cwbvh/simd.rs:83`), so it culls
+/// every surface closer than 1e-4 to the ray's origin: rays spawned near a corner or a
+/// contact walked through the adjacent wall (51 of 2·10⁶ bounces in the closed box, see
+/// `tests/furnace.rs`). Starting the traversal ray this far back along its direction, with
+/// `tmin` equal to it, keeps every box entry beyond the clamp while `tmin` still excludes
+/// everything behind the true origin, the surface the ray leaves included.
+pub const TRAVERSAL_BACKOFF: f32 = 2e-4;
+
+/// The obvhs ray for the segment [origin, origin + distance · direction].
+#[inline(always)]
+fn traversal_ray(origin: Vec3, direction: Vec3, distance: f32) -> Ray {
+    let start = origin - TRAVERSAL_BACKOFF * direction;
+    Ray::new(
+        start.into(),
+        direction.into(),
+        TRAVERSAL_BACKOFF,
+        distance + TRAVERSAL_BACKOFF,
+    )
 }
 
 /// Unit normal of the counter-clockwise side of triangle `v`.
