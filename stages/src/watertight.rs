@@ -8,18 +8,23 @@
 //! function is evaluated the same way for both triangles that share it (falling back to f64
 //! when it is exactly 0), so a ray through a shared edge always hits at least one of them.
 
-use glam::{Vec3, Vec3A};
+use glam::Vec3A;
 use obvhs::triangle::Triangle;
 
-/// A ray prepared for the watertight test: its origin and the shear taking its direction
-/// to +z.
+/// A ray prepared for the watertight test: its origin and the rows of the shear that
+/// takes its direction to +z.
+///
+/// Woop et al. permute the axes (kx, ky, kz) and shear with scalars; the same map written
+/// as three precomputed rows (e_kx − Sx e_kz, e_ky − Sy e_kz, Sz e_kz) lets each vertex be
+/// transformed with dot products instead of dynamic component indexing, which kept SIMD
+/// vectors in registers. A vertex shared by two triangles goes through the same arithmetic
+/// in both, which is what watertightness needs.
 #[derive(Clone, Copy, Debug)]
 pub struct ShearedRay {
     origin: Vec3A,
-    kx: usize,
-    ky: usize,
-    kz: usize,
-    shear: Vec3,
+    row_x: Vec3A,
+    row_y: Vec3A,
+    row_z: Vec3A,
 }
 
 impl ShearedRay {
@@ -42,12 +47,12 @@ impl ShearedRay {
             std::mem::swap(&mut kx, &mut ky);
         }
         let dz = direction[kz];
+        let axis = |k: usize| Vec3A::AXES[k];
         Self {
             origin,
-            kx,
-            ky,
-            kz,
-            shear: Vec3::new(direction[kx] / dz, direction[ky] / dz, 1.0 / dz),
+            row_x: axis(kx) - (direction[kx] / dz) * axis(kz),
+            row_y: axis(ky) - (direction[ky] / dz) * axis(kz),
+            row_z: (1.0 / dz) * axis(kz),
         }
     }
 
@@ -55,14 +60,12 @@ impl ShearedRay {
     /// [`t_min`, `t_max`]; infinity otherwise. Either side of the triangle counts.
     #[inline(always)]
     pub fn intersect(&self, tri: &Triangle, t_min: f32, t_max: f32) -> f32 {
-        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
         let a = tri.v0 - self.origin;
         let b = tri.v1 - self.origin;
         let c = tri.v2 - self.origin;
-        let s = self.shear;
-        let (ax, ay) = (a[kx] - s.x * a[kz], a[ky] - s.y * a[kz]);
-        let (bx, by) = (b[kx] - s.x * b[kz], b[ky] - s.y * b[kz]);
-        let (cx, cy) = (c[kx] - s.x * c[kz], c[ky] - s.y * c[kz]);
+        let (ax, ay) = (self.row_x.dot(a), self.row_y.dot(a));
+        let (bx, by) = (self.row_x.dot(b), self.row_y.dot(b));
+        let (cx, cy) = (self.row_x.dot(c), self.row_y.dot(c));
         let mut u = cx * by - cy * bx;
         let mut v = ax * cy - ay * cx;
         let mut w = bx * ay - by * ax;
@@ -83,7 +86,7 @@ impl ShearedRay {
         if det == 0.0 {
             return f32::INFINITY;
         }
-        let t_scaled = u * (s.z * a[kz]) + v * (s.z * b[kz]) + w * (s.z * c[kz]);
+        let t_scaled = u * self.row_z.dot(a) + v * self.row_z.dot(b) + w * self.row_z.dot(c);
         let t = t_scaled / det;
         if t >= t_min && t <= t_max {
             t
