@@ -3,6 +3,8 @@
 //! This crate holds everything around the compute core ([`wavepath_stages`]): scene files
 //! in, images out, the loop that drives the stages, and the profile of what each costs.
 
+#![warn(missing_docs)]
+
 pub mod compare;
 pub mod film;
 pub mod image;

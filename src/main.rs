@@ -142,6 +142,12 @@ fn render_command(args: RenderArgs) -> Result<()> {
     if overrides.batch_paths == Some(0) {
         bail!("--batch must be positive");
     }
+    if overrides.threads == Some(0) {
+        bail!("--threads must be positive");
+    }
+    if overrides.max_depth == Some(0) {
+        bail!("--max-depth must be at least 1 (the first surface a camera ray hits)");
+    }
     let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
     let out = args
         .out

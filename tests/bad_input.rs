@@ -190,6 +190,9 @@ fn zero_or_negative_resolution_and_spp() {
             stderr(&o)
         );
     }
+    for flag in [["--threads", "0"], ["--max-depth", "0"], ["--batch", "0"]] {
+        assert_clean_error(&case.render("scene.toml", &flag), &[&flag[0][2..]]);
+    }
     for flag in [["--spp", "-1"], ["--width", "-5"]] {
         let o = case.render("scene.toml", &flag);
         assert!(

@@ -79,31 +79,31 @@ fn check_hemisphere_warp(
     );
 
     let mut counts = vec![0u64; Z * P];
-    // The Monte Carlo estimate of the hemisphere's solid angle, E[1/pdf] = 2π.
+    // A Monte Carlo integral through the warp and its density: ∫ cos²θ dω = 2π/3. (E[1/pdf]
+    // would be the hemisphere's 2π, but under the cosine warp 1/pdf has infinite variance.)
     let (mut sum, mut sum_sq) = (0.0f64, 0.0f64);
     for i in 0..SAMPLES {
         let d = warp(unit_square(i));
         assert!((d.length() - 1.0).abs() < 1e-5 && d.z >= 0.0);
         counts[hemisphere_bin(d)] += 1;
-        let inv = 1.0 / pdf_of_z(f64::from(d.z).max(1e-12));
-        sum += inv;
-        sum_sq += inv * inv;
+        let z = f64::from(d.z);
+        let pdf = pdf_of_z(z);
+        let f = if pdf > 0.0 { z * z / pdf } else { 0.0 };
+        sum += f;
+        sum_sq += f * f;
     }
     let n = f64::from(SAMPLES);
     let mean = sum / n;
     let se = ((sum_sq / n - mean * mean) / n).sqrt();
-    // The densities are f32: allow their own rounding (a few ulps) besides 4σ.
-    let rounding = 2.0 * PI * 4.0 * f64::from(f32::EPSILON);
+    let exact = 2.0 * PI / 3.0;
+    assert!(se > 0.0);
     assert!(
-        (mean - 2.0 * PI).abs() <= 4.0 * se + rounding,
-        "E[1/pdf] = {mean} ± {se}, want 2π"
+        (mean - exact).abs() < 4.0 * se,
+        "∫cos² dω ≈ {mean} ± {se}, want 2π/3 = {exact}"
     );
 
     let p = chi_square_p_value(&counts, &hemisphere_bin_probabilities(integral_in_z));
-    eprintln!(
-        "E[1/pdf] = {mean:.6} (2π = {:.6}, se {se:.1e}); chi-square p = {p:.3}",
-        2.0 * PI
-    );
+    eprintln!("∫cos² dω = {mean:.6} ± {se:.1e} (2π/3 = {exact:.6}); chi-square p = {p:.3}");
     assert!(p > ALPHA, "chi-square rejects the warp: p = {p}");
 }
 
@@ -170,4 +170,52 @@ fn uniform_triangle_is_uniform_over_the_triangle() {
         observed.len()
     );
     assert!(p > ALPHA, "chi-square rejects the warp: p = {p}");
+}
+
+/// The random numbers the warps consume: pairs of dimensions of one path, and one dimension
+/// across neighbouring pixels and samples, are uniform on the unit square.
+#[test]
+fn counter_based_uniforms_pass_a_two_dimensional_chi_square() {
+    use wavepath_stages::rng::dim;
+    const B: usize = 32;
+    let expected = vec![1.0 / (B * B) as f64; B * B];
+    type PairOfUniforms = Box<dyn Fn(u32) -> (f32, f32)>;
+    let pairs: [(&str, PairOfUniforms); 3] = [
+        (
+            "dimensions 0 and 1 of one path",
+            Box::new(|i| {
+                let k = path_key(42, i, 0);
+                (uniform(k, 0), uniform(k, 1))
+            }),
+        ),
+        (
+            "direction dimensions at bounce 3",
+            Box::new(|i| {
+                let k = path_key(7, i % 4096, i / 4096);
+                (
+                    uniform(k, dim::at_bounce(3, dim::DIRECTION_U)),
+                    uniform(k, dim::at_bounce(3, dim::DIRECTION_V)),
+                )
+            }),
+        ),
+        (
+            "one dimension of neighbouring pixels",
+            Box::new(|i| {
+                (
+                    uniform(path_key(1, 2 * i, 5), 9),
+                    uniform(path_key(1, 2 * i + 1, 5), 9),
+                )
+            }),
+        ),
+    ];
+    for (name, pair) in pairs {
+        let mut counts = vec![0u64; B * B];
+        for i in 0..SAMPLES {
+            let (a, b) = pair(i);
+            counts[(a * B as f32) as usize * B + (b * B as f32) as usize] += 1;
+        }
+        let p = chi_square_p_value(&counts, &expected);
+        eprintln!("{name}: chi-square p = {p:.3}");
+        assert!(p > ALPHA, "{name}: p = {p}");
+    }
 }

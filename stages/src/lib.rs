@@ -12,6 +12,8 @@
 //! no hidden state, no allocation and no I/O. The driver (the `wavepath` crate's pipeline)
 //! runs a cache-sized batch of paths through all stages on each worker thread.
 
+#![warn(missing_docs)]
+
 pub mod accumulate;
 pub mod camera;
 pub mod compact;
