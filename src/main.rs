@@ -50,9 +50,10 @@ struct RenderArgs {
     /// scene's folder for a scene.toml, else after the file, in the current directory].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Estimator: `cosine` (cosine-weighted directions, throughput Russian roulette; less
-    /// error per second, see BENCHMARKS.md) or `lecture` (the lecture's algorithm exactly:
-    /// uniform hemisphere, P_RR = 0.8).
+    /// Estimator: `cosine` (NEE, BSDF-sampled directions, throughput Russian roulette; the
+    /// default, less error per second on the Cornell box, see BENCHMARKS.md), `lecture` (the
+    /// lecture's algorithm exactly: NEE, uniform hemisphere, P_RR = 0.8), `mis` (NEE and BSDF
+    /// sampling combined by the power heuristic) or `bsdf` (BSDF sampling only, no NEE).
     #[arg(long, value_enum)]
     estimator: Option<EstimatorArg>,
     /// Image width in pixels [default: the scene file's].
@@ -94,6 +95,8 @@ struct CompareArgs {
 enum EstimatorArg {
     Lecture,
     Cosine,
+    Mis,
+    Bsdf,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -131,6 +134,8 @@ fn render_command(args: RenderArgs) -> Result<()> {
         estimator: args.estimator.map(|e| match e {
             EstimatorArg::Lecture => EstimatorKind::Lecture,
             EstimatorArg::Cosine => EstimatorKind::Cosine,
+            EstimatorArg::Mis => EstimatorKind::Mis,
+            EstimatorArg::Bsdf => EstimatorKind::Bsdf,
         }),
         max_depth: args.max_depth,
         batch_paths: args.batch,

@@ -22,7 +22,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 use wavepath_stages::accumulate::accumulate;
 use wavepath_stages::compact::compact;
-use wavepath_stages::estimator::{Cosine, Estimator, EstimatorKind, Lecture};
+use wavepath_stages::estimator::{BsdfOnly, Cosine, Estimator, EstimatorKind, Lecture, Mis};
 use wavepath_stages::film::FilmTile;
 use wavepath_stages::generate::generate;
 use wavepath_stages::intersect::intersect;
@@ -160,13 +160,12 @@ pub fn render(
                 let mut guard = scratch[worker]
                     .lock()
                     .unwrap_or_else(|poisoned| poisoned.into_inner());
+                let (w, st, f, n) = (world, settings, first, samples);
                 match settings.estimator {
-                    EstimatorKind::Lecture => {
-                        trace_batch::<Lecture>(world, settings, tile, first, samples, &mut guard)
-                    }
-                    EstimatorKind::Cosine => {
-                        trace_batch::<Cosine>(world, settings, tile, first, samples, &mut guard)
-                    }
+                    EstimatorKind::Lecture => trace_batch::<Lecture>(w, st, tile, f, n, &mut guard),
+                    EstimatorKind::Cosine => trace_batch::<Cosine>(w, st, tile, f, n, &mut guard),
+                    EstimatorKind::Mis => trace_batch::<Mis>(w, st, tile, f, n, &mut guard),
+                    EstimatorKind::Bsdf => trace_batch::<BsdfOnly>(w, st, tile, f, n, &mut guard),
                 }
             });
         });

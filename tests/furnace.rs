@@ -92,6 +92,22 @@ fn furnace_cosine_rho_0_9_equals_le_over_one_minus_rho() {
 }
 
 #[test]
+fn furnace_mis_rho_0_9_equals_le_over_one_minus_rho() {
+    check_furnace(EstimatorKind::Mis, 0.9, u32::MAX, 256, exact_unbounded(0.9));
+}
+
+#[test]
+fn furnace_bsdf_only_rho_0_9_equals_le_over_one_minus_rho() {
+    check_furnace(
+        EstimatorKind::Bsdf,
+        0.9,
+        u32::MAX,
+        256,
+        exact_unbounded(0.9),
+    );
+}
+
+#[test]
 fn furnace_lecture_rho_0_5_equals_le_over_one_minus_rho() {
     check_furnace(
         EstimatorKind::Lecture,
@@ -141,14 +157,15 @@ fn furnace_cosine_depth_caps_equal_partial_sums() {
 #[test]
 fn lecture_per_bounce_second_moment_exceeds_one_at_rho_0_9() {
     use glam::Vec2;
-    use wavepath_stages::estimator::{Estimator, Lecture};
     use wavepath_stages::rng::{path_key, uniform};
+    use wavepath_stages::warp::uniform_hemisphere;
     let (rho, p) = (0.9f64, f64::from(LECTURE_P_RR));
     let n = 400_000u32;
     let (mut sum, mut sum_sq) = (0.0f64, 0.0f64);
     for i in 0..n {
         let key = path_key(5, i, 0);
-        let (_, factor) = Lecture::sample_continuation(Vec2::new(uniform(key, 0), uniform(key, 1)));
+        // The lecture's continuation: uniform hemisphere, f_r · cos / pdf = ρ · 2 cos θ.
+        let factor = 2.0 * uniform_hemisphere(Vec2::new(uniform(key, 0), uniform(key, 1))).z;
         // Survives with probability P_RR, then carries ρ · factor / P_RR.
         let w2 = p * (rho * f64::from(factor) / p).powi(2);
         sum += w2;
@@ -200,7 +217,10 @@ fn closed_box_and_sphere_leak_no_ray_and_block_no_shadow_ray() {
                 "{name} {estimator:?}: {rays} rays, {missed} missed; {shadow} shadow rays, {} blocked",
                 shadow - unblocked
             );
-            assert!(rays > 1_000_000 && shadow > 500_000);
+            assert!(rays > 1_000_000);
+            if estimator != EstimatorKind::Bsdf {
+                assert!(shadow > 500_000, "NEE estimators trace shadow rays");
+            }
             assert_eq!(
                 missed, 0,
                 "{name} {estimator:?}: rays escaped the closed {name}"

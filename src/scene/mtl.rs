@@ -4,10 +4,11 @@
 //! three numbers, such as `Kd 0.5`. Checking the colour and scalar statements first turns
 //! every such file into a clear error naming the line.
 
-/// Statements that tobj parses as three numbers.
-const COLOUR_KEYS: [&str; 4] = ["Ka", "Kd", "Ks", "Ke"];
-/// Statements that tobj parses as one number.
-const SCALAR_KEYS: [&str; 3] = ["Ns", "Ni", "d"];
+/// Colour statements: three numbers (tobj panics on fewer for the first four; wavepath
+/// reads `Tf` itself).
+const COLOUR_KEYS: [&str; 5] = ["Ka", "Kd", "Ks", "Ke", "Tf"];
+/// Statements of one number (wavepath reads `Pr` itself).
+const SCALAR_KEYS: [&str; 4] = ["Ns", "Ni", "d", "Pr"];
 
 /// The first problem in MTL `text`, as "line N: what is wrong", or `None` when tobj can
 /// read it without panicking and every colour and scalar is a finite number.
@@ -47,6 +48,16 @@ pub fn first_problem(text: &str) -> Option<String> {
         if COLOUR_KEYS.contains(&key) && numbers.iter().any(|v| *v < 0.0) {
             return Some(format!("line {line_no}: `{key}` has a negative value"));
         }
+        if key == "Ni" && numbers[0] <= 0.0 {
+            return Some(format!(
+                "line {line_no}: `Ni` (index of refraction) must be positive"
+            ));
+        }
+        if key == "Pr" && !(0.0..=1.0).contains(&numbers[0]) {
+            return Some(format!(
+                "line {line_no}: `Pr` (roughness) must be in [0, 1]"
+            ));
+        }
     }
     None
 }
@@ -74,5 +85,9 @@ mod tests {
         assert!(first_problem("Kd 1 x 1").is_some());
         assert!(first_problem("Ke 1 inf 1").is_some());
         assert!(first_problem("Kd -1 0 0").is_some());
+        assert!(first_problem("Tf 1 1").is_some());
+        assert!(first_problem("Ni 0").is_some());
+        assert!(first_problem("Pr 1.5").is_some());
+        assert_eq!(first_problem("Tf 0.9 1 1\nNi 1.5\nPr 0.3\nillum 7"), None);
     }
 }

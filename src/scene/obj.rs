@@ -6,6 +6,7 @@ use glam::Vec3;
 use std::cell::RefCell;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
+use wavepath_stages::bsdf::{Bsdf, MIN_ALPHA};
 use wavepath_stages::world::{InputTriangle, Material};
 
 /// Reflectance of the material given to faces without one (and to every face when the MTL
@@ -72,18 +73,12 @@ pub fn load(path: &Path, material_offset: u32) -> Result<ObjMesh> {
             Vec::new()
         }
     };
-    mesh.materials = loaded
-        .iter()
-        .map(|m| Material {
-            reflectance: Vec3::from(m.diffuse.unwrap_or([DEFAULT_REFLECTANCE; 3])),
-            emission: Vec3::from(m.emissive.unwrap_or([0.0; 3])),
-        })
-        .collect();
+    mesh.materials = loaded.iter().map(material_from_mtl).collect();
     let default_material = material_offset + mesh.materials.len() as u32;
-    mesh.materials.push(Material {
-        reflectance: Vec3::splat(DEFAULT_REFLECTANCE),
-        emission: Vec3::ZERO,
-    });
+    mesh.materials.push(Material::diffuse(
+        Vec3::splat(DEFAULT_REFLECTANCE),
+        Vec3::ZERO,
+    ));
 
     for model in &models {
         let m = &model.mesh;
@@ -129,6 +124,73 @@ pub fn load(path: &Path, material_offset: u32) -> Result<ObjMesh> {
         }
     }
     Ok(mesh)
+}
+
+/// Index of refraction of a dielectric whose MTL gives no `Ni`.
+pub const DEFAULT_IOR: f32 = 1.5;
+
+/// The BSDF and emission an MTL material stands for (README.md, "OBJ and MTL", has the table):
+///
+/// - `illum 3` or `5`: a perfect mirror of reflectance `Ks` (white when `Ks` is absent);
+/// - `illum 4`, `6` or `7`: a smooth dielectric of index `Ni` (1.5 when absent), transmission
+///   tint `Tf` (white when absent);
+/// - otherwise, `Ks` > 0 with a roughness `Pr`, or with `Ns` and no `Kd`: a GGX conductor of
+///   normal-incidence reflectance `Ks` and α = `Pr`² (the usual remapping of perceptual
+///   roughness), or α = √(2 / (`Ns` + 2)) from a Phong exponent (Walter et al. 2007); α below
+///   [`MIN_ALPHA`] is a mirror;
+/// - otherwise: Lambertian of reflectance `Kd` (any `Ks` is ignored).
+///
+/// `Ke` > 0 makes any of them an emitter as well.
+pub fn material_from_mtl(m: &tobj::Material) -> Material {
+    let kd = m.diffuse.map(Vec3::from);
+    let ks = m.specular.map(Vec3::from).unwrap_or(Vec3::ZERO);
+    let emission = Vec3::from(m.emissive.unwrap_or([0.0; 3]));
+    let param = |name: &str| -> Option<Vec<f32>> {
+        m.unknown_param.get(name).map(|v| {
+            v.split_whitespace()
+                .filter_map(|w| w.parse().ok())
+                .collect()
+        })
+    };
+    let roughness = param("Pr").and_then(|v| v.first().copied());
+    let tint = param("Tf")
+        .filter(|v| v.len() >= 3)
+        .map_or(Vec3::ONE, |v| Vec3::new(v[0], v[1], v[2]));
+    let bsdf = match m.illumination_model {
+        Some(3 | 5) => Bsdf::Mirror {
+            reflectance: if ks.max_element() > 0.0 {
+                ks
+            } else {
+                Vec3::ONE
+            },
+        },
+        Some(4 | 6 | 7) => Bsdf::Dielectric {
+            ior: m.optical_density.unwrap_or(DEFAULT_IOR),
+            transmission: tint,
+        },
+        _ => {
+            let glossy_alpha = if ks.max_element() <= 0.0 {
+                None
+            } else if let Some(r) = roughness {
+                Some(r * r)
+            } else if kd.is_none_or(|kd| kd.max_element() <= 0.0) {
+                m.shininess.map(|ns| (2.0 / (ns.max(0.0) + 2.0)).sqrt())
+            } else {
+                None
+            };
+            match glossy_alpha {
+                Some(alpha) if alpha < MIN_ALPHA => Bsdf::Mirror { reflectance: ks },
+                Some(alpha) => Bsdf::Conductor {
+                    reflectance: ks,
+                    alpha,
+                },
+                None => Bsdf::Lambertian {
+                    reflectance: kd.unwrap_or(Vec3::splat(DEFAULT_REFLECTANCE)),
+                },
+            }
+        }
+    };
+    Material { bsdf, emission }
 }
 
 /// Groups a flat coordinate list into vectors, refusing NaN and infinity.

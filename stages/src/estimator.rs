@@ -1,23 +1,37 @@
-//! The estimators: how a path picks its next direction and when Russian roulette ends it.
+//! The estimators: which strategies sample light at a vertex, how they are combined, how a
+//! path picks its next direction, and when Russian roulette ends it.
 //!
-//! Both are the lecture's path tracer: next-event estimation at every hit (a point on the
-//! emitters with density 1/A, converted by cos θ · cos θ' / |x' − p|²), one continuation
-//! direction per bounce, emitters hit by a continuation ray adding nothing (their light
-//! was already counted by NEE). They differ only in the two choices below, and are
-//! monomorphised so neither pays for the other's branches.
+//! All of them are the lecture's path tracer at heart: one continuation direction per
+//! bounce, Russian roulette dividing by the survival probability, and (except `bsdf`)
+//! next-event estimation, a point on the emitters converted by cos θ' / |x' − p|². They
+//! differ in the choices below, which are associated constants so that each estimator's
+//! shade kernel is compiled without the others' branches.
+//!
+//! How an emitter's light is counted, so that it is never counted twice:
+//!
+//! | estimator | NEE at non-delta vertices | emitter hit by a continuation ray |
+//! |---|---|---|
+//! | `lecture`, `cosine` | weight 1 | 0 (NEE counted it), except after a delta bounce: 1 |
+//! | `mis` | power-heuristic weight | power-heuristic weight; after a delta bounce: 1 |
+//! | `bsdf` | none | 1 |
+//!
+//! A camera ray always counts the emission it sees.
 
-use crate::warp::{cosine_hemisphere, uniform_hemisphere};
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
-/// A way of continuing a path: its direction sampling and its Russian roulette.
+/// A way of estimating the rendering equation along a path.
 pub trait Estimator: Copy + Send + Sync + 'static {
     /// The name used by `--estimator`.
     const NAME: &'static str;
-
-    /// A continuation direction in the local frame (z along the shading normal) and the
-    /// factor f_r · cos θ / pdf divided by the albedo ρ (so the throughput is multiplied by
-    /// ρ times this factor).
-    fn sample_continuation(u: Vec2) -> (Vec3, f32);
+    /// Whether next-event estimation (a shadow ray to a sampled emitter point) runs at
+    /// every vertex whose BSDF is not a pure delta.
+    const NEE: bool;
+    /// Whether NEE and BSDF sampling are combined by multiple importance sampling (power
+    /// heuristic); without it, NEE alone accounts for emitters seen by non-delta bounces.
+    const MIS: bool;
+    /// Whether continuation directions at non-delta vertices are sampled uniformly over the
+    /// hemisphere (the lecture's choice) rather than from the BSDF.
+    const UNIFORM_HEMISPHERE: bool;
 
     /// The probability that a path survives Russian roulette after shading vertex
     /// `bounce` (0 = the camera ray's hit) with `throughput`; a survivor's throughput is
@@ -25,8 +39,8 @@ pub trait Estimator: Copy + Send + Sync + 'static {
     fn survival_probability(bounce: u32, throughput: Vec3) -> f32;
 }
 
-/// The lecture's final algorithm, exactly: uniform hemisphere sampling (pdf 1/2π) and a
-/// fixed survival probability P_RR = 0.8 at every shading point from the first one on.
+/// The lecture's final algorithm, exactly: NEE with pdf 1/A, uniform hemisphere sampling
+/// (pdf 1/2π) of the continuation, and a fixed P_RR = 0.8 at every shading point.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Lecture;
 
@@ -35,13 +49,9 @@ pub const LECTURE_P_RR: f32 = 0.8;
 
 impl Estimator for Lecture {
     const NAME: &'static str = "lecture";
-
-    #[inline(always)]
-    fn sample_continuation(u: Vec2) -> (Vec3, f32) {
-        // f_r · cos / pdf = (ρ/π) · cos θ · 2π = ρ · 2 cos θ.
-        let d = uniform_hemisphere(u);
-        (d, 2.0 * d.z)
-    }
+    const NEE: bool = true;
+    const MIS: bool = false;
+    const UNIFORM_HEMISPHERE: bool = true;
 
     #[inline(always)]
     fn survival_probability(_bounce: u32, _throughput: Vec3) -> f32 {
@@ -49,35 +59,80 @@ impl Estimator for Lecture {
     }
 }
 
-/// Cosine-weighted hemisphere sampling, which cancels the Lambertian cos θ / π exactly,
-/// and throughput-based Russian roulette from bounce [`COSINE_RR_START`] on, which kills
-/// paths in proportion to how little they can still contribute.
+/// NEE as the lecture's, but continuation directions from the BSDF (cosine-weighted for a
+/// Lambertian surface, where the cos θ / π cancels) and throughput-based roulette from
+/// bounce [`RR_START`] on.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Cosine;
 
-/// First bounce at which [`Cosine`] plays Russian roulette.
-pub const COSINE_RR_START: u32 = 3;
-/// Cap on [`Cosine`]'s survival probability, so that no path lives forever in a
-/// near-lossless scene.
-pub const COSINE_RR_MAX: f32 = 0.95;
+/// Multiple importance sampling: NEE and BSDF sampling both count an emitter, each weighted
+/// by the power heuristic (Veach 1997), so glossy surfaces and small lights are both well
+/// served.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Mis;
+
+/// BSDF sampling only: no shadow rays, emitters count when a continuation ray hits them.
+/// The reference for what NEE and MIS buy.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BsdfOnly;
+
+/// First bounce at which the throughput-based estimators play Russian roulette.
+pub const RR_START: u32 = 3;
+/// Cap on their survival probability, so that no path lives forever in a lossless scene.
+pub const RR_MAX: f32 = 0.95;
+
+/// Throughput-based roulette: survive with probability min(max throughput, [`RR_MAX`]).
+#[inline(always)]
+fn throughput_roulette(bounce: u32, throughput: Vec3) -> f32 {
+    if bounce < RR_START {
+        1.0
+    } else {
+        throughput.max_element().min(RR_MAX)
+    }
+}
 
 impl Estimator for Cosine {
     const NAME: &'static str = "cosine";
-
-    #[inline(always)]
-    fn sample_continuation(u: Vec2) -> (Vec3, f32) {
-        // f_r · cos / pdf = (ρ/π) · cos θ / (cos θ / π) = ρ.
-        (cosine_hemisphere(u), 1.0)
-    }
+    const NEE: bool = true;
+    const MIS: bool = false;
+    const UNIFORM_HEMISPHERE: bool = false;
 
     #[inline(always)]
     fn survival_probability(bounce: u32, throughput: Vec3) -> f32 {
-        if bounce < COSINE_RR_START {
-            1.0
-        } else {
-            throughput.max_element().min(COSINE_RR_MAX)
-        }
+        throughput_roulette(bounce, throughput)
     }
+}
+
+impl Estimator for Mis {
+    const NAME: &'static str = "mis";
+    const NEE: bool = true;
+    const MIS: bool = true;
+    const UNIFORM_HEMISPHERE: bool = false;
+
+    #[inline(always)]
+    fn survival_probability(bounce: u32, throughput: Vec3) -> f32 {
+        throughput_roulette(bounce, throughput)
+    }
+}
+
+impl Estimator for BsdfOnly {
+    const NAME: &'static str = "bsdf";
+    const NEE: bool = false;
+    const MIS: bool = false;
+    const UNIFORM_HEMISPHERE: bool = false;
+
+    #[inline(always)]
+    fn survival_probability(bounce: u32, throughput: Vec3) -> f32 {
+        throughput_roulette(bounce, throughput)
+    }
+}
+
+/// The power heuristic (β = 2) weight of a strategy with density `pdf` against another
+/// with density `other`, both per solid angle.
+#[inline(always)]
+pub fn power_heuristic(pdf: f32, other: f32) -> f32 {
+    let (a, b) = (pdf * pdf, other * other);
+    if a + b > 0.0 { a / (a + b) } else { 0.0 }
 }
 
 /// The estimators `--estimator` accepts, for choosing one at run time.
@@ -88,17 +143,28 @@ pub enum EstimatorKind {
     /// [`Cosine`].
     #[default]
     Cosine,
+    /// [`Mis`].
+    Mis,
+    /// [`BsdfOnly`].
+    Bsdf,
 }
 
 impl EstimatorKind {
     /// Every estimator, in the order the CLI lists them.
-    pub const ALL: [EstimatorKind; 2] = [EstimatorKind::Lecture, EstimatorKind::Cosine];
+    pub const ALL: [EstimatorKind; 4] = [
+        EstimatorKind::Lecture,
+        EstimatorKind::Cosine,
+        EstimatorKind::Mis,
+        EstimatorKind::Bsdf,
+    ];
 
     /// The estimator's `--estimator` name.
     pub fn name(self) -> &'static str {
         match self {
             EstimatorKind::Lecture => Lecture::NAME,
             EstimatorKind::Cosine => Cosine::NAME,
+            EstimatorKind::Mis => Mis::NAME,
+            EstimatorKind::Bsdf => BsdfOnly::NAME,
         }
     }
 }

@@ -34,6 +34,7 @@ pub fn generate(
         paths.direction[slot] = camera.direction(fx, fy);
         paths.throughput[slot] = Vec3::ONE;
         paths.radiance[slot] = Vec3::ZERO;
+        paths.prev_pdf[slot] = 0.0;
         paths.key[slot] = key;
         paths.slot[slot] = slot as u32;
         paths.alive[slot] = true;

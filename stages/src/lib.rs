@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod accumulate;
+pub mod bsdf;
 pub mod camera;
 pub mod compact;
 pub mod estimator;
@@ -22,6 +23,7 @@ pub mod film;
 pub mod generate;
 pub mod intersect;
 pub mod lights;
+pub mod microfacet;
 pub mod occlude;
 pub mod queue;
 pub mod rng;

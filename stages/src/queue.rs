@@ -113,6 +113,9 @@ soa_queue! {
         pub throughput: Vec3,
         /// Radiance the path has collected so far.
         pub radiance: Vec3,
+        /// Density per solid angle of the BSDF sample that chose the current ray (0 after a
+        /// delta bounce or for a camera ray): MIS weighs an emitter the ray hits with it.
+        pub prev_pdf: f32,
         /// The path's counter-based random-number key (seed, pixel, sample).
         pub key: u64,
         /// Index of the path's entry in the batch's sample-radiance buffer.
@@ -179,6 +182,6 @@ mod tests {
     fn item_bytes_count_every_array() {
         assert_eq!(HitQueue::ITEM_BYTES, 8);
         assert_eq!(ShadowQueue::ITEM_BYTES, 12 + 12 + 4 + 12 + 4);
-        assert_eq!(PathQueue::ITEM_BYTES, 4 * 12 + 8 + 4 + 1);
+        assert_eq!(PathQueue::ITEM_BYTES, 4 * 12 + 4 + 8 + 4 + 1);
     }
 }

@@ -68,6 +68,8 @@ pub mod dim {
     pub const DIRECTION_V: u32 = 4;
     /// The Russian-roulette decision.
     pub const ROULETTE: u32 = 5;
+    /// Which lobe a BSDF samples (e.g. reflection or refraction at glass).
+    pub const LOBE: u32 = 6;
 
     /// The dimension of decision `which` (one of the constants above) at bounce `bounce`.
     #[inline(always)]

@@ -1,5 +1,5 @@
-//! Stage **shade + NEE**: at every hit, direct light by a shadow ray towards a point
-//! sampled on the emitters, then one continuation direction.
+//! Stage **shade + NEE**: at every hit, the emission the ray sees, direct light by a shadow
+//! ray towards a point sampled on the emitters, then one continuation direction.
 //!
 //! The lecture's final `shade(p, wo)`, as a bulk kernel:
 //!
@@ -16,19 +16,21 @@
 //! ```
 //!
 //! Here the shadow ray is queued for the occlude stage (carrying its would-be L_dir), the
-//! roulette is the compact stage's, and "shade(q, −wi)" is the next wave. An emitter hit
-//! by a continuation ray adds no emission (NEE already counted it), but it still reflects
-//! with its own ρ, so the path goes on from it; only the camera ray adds the emission it
-//! sees.
+//! roulette is the compact stage's, and "shade(q, −wi)" is the next wave. An emitter that a
+//! continuation ray hits adds its emission as the estimator's table says
+//! ([`crate::estimator`]): nothing under pure NEE (the lecture's "non-emitting object"
+//! rule, since NEE already counted it), its MIS weight under `mis`, all of it after a delta
+//! bounce, which NEE cannot sample. It still reflects with its own BSDF, so the path goes
+//! on from it.
 
-use crate::estimator::Estimator;
+use crate::bsdf::BsdfSample;
+use crate::estimator::{Estimator, power_heuristic};
 use crate::queue::{HitQueue, PathQueue, ShadowItem, ShadowQueue};
 use crate::rng::{dim, uniform};
 use crate::surface::{hit_point, offset_origin};
-use crate::warp::to_world;
+use crate::warp::{UNIFORM_HEMISPHERE_PDF, orthonormal_basis, uniform_hemisphere};
 use crate::world::{NO_HIT, World};
-use glam::Vec2;
-use std::f32::consts::FRAC_1_PI;
+use glam::{Vec2, Vec3};
 
 /// Shadow rays stop this fraction short of the emitter, so that they do not hit the
 /// emitter itself (pbrt's `ShadowEpsilon`).
@@ -43,9 +45,10 @@ pub struct ShadeCounts {
     pub shadow_rays: usize,
 }
 
-/// Shades vertex `bounce` (0 = the camera ray's hit) of every path: emission seen by camera
-/// rays, one NEE shadow ray per hit into `shadows`, and the continuation ray written back
-/// into `paths`. Paths whose ray missed are marked not alive.
+/// Shades vertex `bounce` (0 = the camera ray's hit) of every path: emission, one NEE
+/// shadow ray per non-delta hit into `shadows`, and the continuation ray written back into
+/// `paths`. Paths whose ray missed, or whose continuation carries nothing, are marked not
+/// alive.
 pub fn shade<E: Estimator>(
     world: &World,
     bounce: u32,
@@ -70,7 +73,6 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
     shadows.clear();
     let mut missed = 0;
     let lights = &world.lights;
-    let total_light_area = lights.total_area();
     let d = |which| dim::at_bounce(bounce, which);
 
     for i in 0..paths.len() {
@@ -81,25 +83,41 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
             continue;
         }
         let ray_direction = paths.direction[i];
+        let wo_world = -ray_direction;
         let key = paths.key[i];
         let throughput = paths.throughput[i];
         let surface = world.surfaces[triangle as usize];
         let material = world.materials[surface.material as usize];
-        let vertices = world.vertices(triangle);
-        let hit = hit_point(vertices, paths.origin[i], ray_direction);
+        let bsdf = material.bsdf;
+        let hit = hit_point(world.vertices(triangle), paths.origin[i], ray_direction);
         let p = hit.position;
 
-        // Emitters are one-sided: they emit towards their counter-clockwise normal.
+        // Emission seen by this ray. Emitters are one-sided: they emit towards their
+        // counter-clockwise normal.
         let front = ray_direction.dot(surface.normal) < 0.0;
-        if bounce == 0 && front && material.is_emissive() {
-            paths.radiance[i] += throughput * material.emission;
+        if front && material.is_emissive() {
+            let prev_pdf = paths.prev_pdf[i];
+            let weight = if bounce == 0 || prev_pdf == 0.0 || !E::NEE {
+                1.0
+            } else if E::MIS {
+                let distance = hits.t[i];
+                let light_pdf =
+                    surface.emitter_pdf * distance * distance / wo_world.dot(surface.normal);
+                power_heuristic(prev_pdf, light_pdf)
+            } else {
+                0.0
+            };
+            if weight > 0.0 {
+                paths.radiance[i] += throughput * material.emission * weight;
+            }
         }
 
-        // The Lambertian BRDF is two-sided: shade on the side the ray arrived from.
-        let geometric = if front {
-            surface.normal
-        } else {
+        // The shading frame. Reflectors shade on the side the ray arrived from; a dielectric
+        // keeps its outside (counter-clockwise) normal, so wo.z < 0 means "inside".
+        let geometric = if bsdf.is_two_sided_reflector() && !front {
             -surface.normal
+        } else {
+            surface.normal
         };
         let normal = if SMOOTH {
             let n = world.shading_normals.as_ref().map_or(geometric, |all| {
@@ -111,53 +129,90 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
         } else {
             geometric
         };
-        let albedo = material.reflectance;
+        let (tangent, bitangent) = orthonormal_basis(normal);
+        let to_local = |v: Vec3| Vec3::new(v.dot(tangent), v.dot(bitangent), v.dot(normal));
+        let wo = to_local(wo_world);
 
-        // Contribution from the light source: x' with pdf 1/A, dω = cos θ' dA / |x' − p|².
-        let light = lights.sample(
-            uniform(key, d(dim::LIGHT_SELECT)),
-            Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V))),
-        );
-        let to_light = light.position - p;
-        let distance_sq = to_light.length_squared();
-        let wi = to_light / distance_sq.sqrt();
-        let cos_theta = normal.dot(wi);
-        let cos_theta_light = -light.normal.dot(wi);
-        let above_geometry = !SMOOTH || geometric.dot(wi) > 0.0;
-        if cos_theta > 0.0 && cos_theta_light > 0.0 && above_geometry && distance_sq > 0.0 {
-            let geometry = cos_theta * cos_theta_light / distance_sq;
-            let contribution =
-                throughput * albedo * FRAC_1_PI * light.emission * (geometry * total_light_area);
-            if contribution.max_element() > 0.0 {
-                // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing ray aimed
-                // at a point exactly on the emitter's plane would otherwise cross that plane
-                // within rounding error of the point and be counted as blocked.
-                let origin = offset_origin(p, geometric, wi);
-                let target = offset_origin(light.position, light.normal, -wi);
-                let span = target - origin;
-                let distance = span.length();
-                shadows.push(ShadowItem {
-                    origin,
-                    direction: span / distance,
-                    distance: distance * (1.0 - SHADOW_EPSILON),
-                    contribution,
-                    path: i as u32,
-                });
+        // Contribution from the light source: x' with density pdf_area per unit area, which
+        // dω = cos θ' dA / |x' − p|² turns into light_pdf per solid angle.
+        if E::NEE && !bsdf.is_delta() {
+            let light = lights.sample(
+                uniform(key, d(dim::LIGHT_SELECT)),
+                Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V))),
+            );
+            let to_light = light.position - p;
+            let distance_sq = to_light.length_squared();
+            let wi_world = to_light / distance_sq.sqrt();
+            let cos_theta_light = -light.normal.dot(wi_world);
+            if cos_theta_light > 0.0 && distance_sq > 0.0 && geometric.dot(wi_world) > 0.0 {
+                let wi = to_local(wi_world);
+                let f_cos = bsdf.eval(wo, wi);
+                if f_cos.max_element() > 0.0 {
+                    let light_pdf = light.pdf_area * distance_sq / cos_theta_light;
+                    let weight = if E::MIS {
+                        power_heuristic(light_pdf, bsdf.pdf(wo, wi))
+                    } else {
+                        1.0
+                    };
+                    let contribution = throughput * f_cos * light.emission * (weight / light_pdf);
+                    if contribution.max_element() > 0.0 {
+                        // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing ray
+                        // aimed at a point exactly on the emitter's plane would otherwise
+                        // cross that plane within rounding of the point and be counted as
+                        // blocked.
+                        let origin = offset_origin(p, geometric, wi_world);
+                        let target = offset_origin(light.position, light.normal, -wi_world);
+                        let span = target - origin;
+                        let distance = span.length();
+                        shadows.push(ShadowItem {
+                            origin,
+                            direction: span / distance,
+                            distance: distance * (1.0 - SHADOW_EPSILON),
+                            contribution,
+                            path: i as u32,
+                        });
+                    }
+                }
             }
         }
 
         // Contribution from other reflectors: one continuation direction.
-        let (local, weight) = E::sample_continuation(Vec2::new(
+        let u = Vec2::new(
             uniform(key, d(dim::DIRECTION_U)),
             uniform(key, d(dim::DIRECTION_V)),
-        ));
-        let next = to_world(local, normal);
-        if SMOOTH && next.dot(geometric) <= 0.0 {
-            // Below the true surface: the shading normal's hemisphere leaks here; end the path.
+        );
+        let sample = if E::UNIFORM_HEMISPHERE && !bsdf.is_delta() {
+            let mut wi = uniform_hemisphere(u);
+            if wo.z < 0.0 {
+                wi.z = -wi.z;
+            }
+            let weight = bsdf.eval(wo, wi) / UNIFORM_HEMISPHERE_PDF;
+            Some(BsdfSample {
+                wi,
+                weight,
+                pdf: UNIFORM_HEMISPHERE_PDF,
+                delta: false,
+            })
+        } else {
+            bsdf.sample(wo, u, uniform(key, d(dim::LOBE)))
+        };
+        let Some(sample) = sample.filter(|s| s.weight.max_element() > 0.0) else {
             paths.alive[i] = false;
             continue;
+        };
+        let next = tangent * sample.wi.x + bitangent * sample.wi.y + normal * sample.wi.z;
+        if SMOOTH {
+            // With shading normals a lobe can point to the wrong side of the true surface
+            // (a reflection below it, a refraction that does not cross it): end such paths
+            // rather than leak light through the surface.
+            let reflected = sample.wi.z * wo.z > 0.0;
+            if (geometric.dot(next) * geometric.dot(wo_world) > 0.0) != reflected {
+                paths.alive[i] = false;
+                continue;
+            }
         }
-        paths.throughput[i] = throughput * albedo * weight;
+        paths.throughput[i] = throughput * sample.weight;
+        paths.prev_pdf[i] = if sample.delta { 0.0 } else { sample.pdf };
         paths.origin[i] = offset_origin(p, geometric, next);
         paths.direction[i] = next;
     }

@@ -1,6 +1,7 @@
 //! The compiled scene the kernels read: triangles in BVH order, the BVH, surfaces,
 //! materials, emitters and the camera.
 
+use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::lights::{LightTriangle, Lights, triangle_area};
 use crate::watertight::ShearedRay;
@@ -17,16 +18,24 @@ use std::time::{Duration, Instant};
 /// Triangle index of a ray that hit nothing.
 pub const NO_HIT: u32 = u32::MAX;
 
-/// A Lambertian material, optionally emitting.
+/// A surface's material: how it scatters light, and what it emits.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
-    /// Diffuse reflectance ρ (the MTL's `Kd`); the BRDF is ρ/π.
-    pub reflectance: Vec3,
+    /// The scattering model.
+    pub bsdf: Bsdf,
     /// Emitted radiance (the MTL's `Ke`), from the triangle's counter-clockwise side only.
     pub emission: Vec3,
 }
 
 impl Material {
+    /// A Lambertian material of reflectance ρ (the MTL's `Kd`; the BRDF is ρ/π) emitting `emission`.
+    pub fn diffuse(reflectance: Vec3, emission: Vec3) -> Self {
+        Self {
+            bsdf: Bsdf::Lambertian { reflectance },
+            emission,
+        }
+    }
+
     /// Whether any channel of the emission is positive: such triangles are area lights.
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
@@ -79,6 +88,10 @@ pub struct Surface {
     pub normal: Vec3,
     /// Index into the world's materials.
     pub material: u32,
+    /// For an emitting triangle, the density per unit area with which next-event estimation
+    /// samples a point on it (0 for the others): what MIS needs when a BSDF-sampled ray
+    /// hits it.
+    pub emitter_pdf: f32,
 }
 
 /// Why a world cannot be built.
@@ -179,9 +192,18 @@ impl World {
         let surfaces = order
             .iter()
             .map(in_order)
-            .map(|t| Surface {
-                normal: geometric_normal(t.positions),
-                material: t.material,
+            .map(|t| {
+                let material = &scene.materials[t.material as usize];
+                let emitter_pdf = if material.is_emissive() && triangle_area(t.positions) > 0.0 {
+                    lights.area_pdf(material.emission)
+                } else {
+                    0.0
+                };
+                Surface {
+                    normal: geometric_normal(t.positions),
+                    material: t.material,
+                    emitter_pdf,
+                }
             })
             .collect();
         let shading_normals = scene

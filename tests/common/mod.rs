@@ -153,10 +153,7 @@ pub fn inward_icosphere(levels: u32) -> Vec<InputTriangle> {
 pub fn furnace_of(triangles: Vec<InputTriangle>, rho: f32, le: f32) -> SceneInput {
     SceneInput {
         triangles,
-        materials: vec![Material {
-            reflectance: Vec3::splat(rho),
-            emission: Vec3::splat(le),
-        }],
+        materials: vec![Material::diffuse(Vec3::splat(rho), Vec3::splat(le))],
     }
 }
 

@@ -1,0 +1,247 @@
+//! BSDFs: how a surface scatters light, each with its sampling routine and density.
+//!
+//! All directions are in the local shading frame (z = the shading normal) and point away
+//! from the surface: `wo` towards where the path came from, `wi` towards where it goes.
+//! "f·cos" below is f(wo, wi) · |cos θi|, the integrand factor the estimators multiply by.
+//!
+//! Every BSDF here is tested in `tests/bsdf.rs`: chi-square of its samples against its
+//! density, the density integrating to 1, energy (albedo ≤ 1, = 1 when lossless) and
+//! reciprocity.
+
+use crate::microfacet::{
+    fresnel_dielectric, fresnel_schlick, ggx_d, ggx_g1, ggx_g2, sample_visible_normal,
+    visible_normal_reflection_pdf,
+};
+use crate::warp::{cosine_hemisphere, cosine_hemisphere_pdf};
+use glam::{Vec2, Vec3};
+use std::f32::consts::FRAC_1_PI;
+
+/// A surface's scattering model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bsdf {
+    /// Lambertian diffuse reflection, two-sided: f = ρ/π.
+    Lambertian {
+        /// Reflectance ρ.
+        reflectance: Vec3,
+    },
+    /// A perfect mirror, two-sided: all light reflected about the normal, scaled by `reflectance`.
+    Mirror {
+        /// Reflectance per channel.
+        reflectance: Vec3,
+    },
+    /// A smooth dielectric interface (glass): Fresnel-weighted specular reflection and
+    /// refraction. The geometric normal's side is outside.
+    Dielectric {
+        /// Index of refraction inside relative to outside.
+        ior: f32,
+        /// Tint applied to transmitted light.
+        transmission: Vec3,
+    },
+    /// A rough conductor: GGX microfacets with Schlick Fresnel, two-sided.
+    Conductor {
+        /// Reflectance at normal incidence (F0).
+        reflectance: Vec3,
+        /// GGX roughness α (the distribution's width; α² = the slope variance / 2).
+        alpha: f32,
+    },
+}
+
+/// A direction sampled from a BSDF.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BsdfSample {
+    /// The sampled direction, local frame.
+    pub wi: Vec3,
+    /// f·cos / pdf: what the path's throughput is multiplied by.
+    pub weight: Vec3,
+    /// The density per solid angle the direction was sampled with (for a delta lobe, the
+    /// probability of choosing the lobe).
+    pub pdf: f32,
+    /// Whether the direction came from a delta (specular) lobe: no other strategy can
+    /// sample it, so it takes no MIS weight and the next emitter hit counts in full.
+    pub delta: bool,
+}
+
+/// Roughness below which a conductor is treated as a perfect mirror (GGX's density
+/// overflows f32 as α → 0).
+pub const MIN_ALPHA: f32 = 1e-3;
+
+impl Bsdf {
+    /// Whether every lobe is a delta: next-event estimation cannot help here.
+    #[inline(always)]
+    pub fn is_delta(&self) -> bool {
+        matches!(self, Bsdf::Mirror { .. } | Bsdf::Dielectric { .. })
+    }
+
+    /// Whether the BSDF only reflects (so the shading frame can be flipped to `wo`'s side).
+    #[inline(always)]
+    pub fn is_two_sided_reflector(&self) -> bool {
+        !matches!(self, Bsdf::Dielectric { .. })
+    }
+
+    /// f(wo, wi) · |cos θi| (zero for delta BSDFs, whose f is a distribution).
+    #[inline(always)]
+    pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        match *self {
+            Bsdf::Lambertian { reflectance } => {
+                if wo.z * wi.z <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                reflectance * (FRAC_1_PI * wi.z.abs())
+            }
+            Bsdf::Conductor { reflectance, alpha } => {
+                if wo.z * wi.z <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
+                let m = (wo + wi).normalize();
+                let f = ggx_d(m, alpha) * ggx_g2(wo, wi, alpha) / (4.0 * wo.z * wi.z);
+                fresnel_schlick(reflectance, wi.dot(m)) * (f * wi.z)
+            }
+            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
+        }
+    }
+
+    /// The density per solid angle with which [`Bsdf::sample`] returns `wi` (zero for delta
+    /// BSDFs).
+    #[inline(always)]
+    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        match *self {
+            Bsdf::Lambertian { .. } => {
+                if wo.z * wi.z <= 0.0 {
+                    return 0.0;
+                }
+                cosine_hemisphere_pdf(wi.z.abs())
+            }
+            Bsdf::Conductor { alpha, .. } => {
+                if wo.z * wi.z <= 0.0 {
+                    return 0.0;
+                }
+                let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
+                visible_normal_reflection_pdf(wo, (wo + wi).normalize(), alpha)
+            }
+            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
+        }
+    }
+
+    /// Samples `wi` given `wo` from two uniform numbers for the direction and one to choose
+    /// between lobes. `None` when the sample carries no energy (e.g. a microfacet reflection
+    /// below the horizon).
+    #[inline(always)]
+    pub fn sample(&self, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample> {
+        match *self {
+            Bsdf::Lambertian { reflectance } => {
+                let mut wi = cosine_hemisphere(u);
+                if wo.z < 0.0 {
+                    wi.z = -wi.z;
+                }
+                let pdf = cosine_hemisphere_pdf(wi.z.abs());
+                (pdf > 0.0).then_some(BsdfSample {
+                    wi,
+                    weight: reflectance,
+                    pdf,
+                    delta: false,
+                })
+            }
+            Bsdf::Mirror { reflectance } => Some(BsdfSample {
+                wi: Vec3::new(-wo.x, -wo.y, wo.z),
+                weight: reflectance,
+                pdf: 1.0,
+                delta: true,
+            }),
+            Bsdf::Dielectric { ior, transmission } => {
+                sample_dielectric(wo, ior, transmission, u_lobe)
+            }
+            Bsdf::Conductor { reflectance, alpha } => {
+                let flip = if wo.z < 0.0 { -1.0 } else { 1.0 };
+                let wo_up = wo * flip;
+                let m = sample_visible_normal(wo_up, alpha, u);
+                let wi_up = 2.0 * wo_up.dot(m) * m - wo_up;
+                if wi_up.z <= 0.0 {
+                    return None;
+                }
+                let pdf = visible_normal_reflection_pdf(wo_up, m, alpha);
+                // f·cos / pdf = F · G2 / G1(wo) for visible-normal sampling.
+                let weight = fresnel_schlick(reflectance, wi_up.dot(m))
+                    * (ggx_g2(wo_up, wi_up, alpha) / ggx_g1(wo_up, alpha));
+                (pdf > 0.0).then_some(BsdfSample {
+                    wi: wi_up * flip,
+                    weight,
+                    pdf,
+                    delta: false,
+                })
+            }
+        }
+    }
+}
+
+/// Reflection or refraction at a smooth dielectric, chosen with the Fresnel probability.
+///
+/// Radiance scaling: radiance crossing into a denser medium is compressed into a smaller
+/// solid angle, L_t = (η_t/η_i)² · (1 − F) · L_i. A path traced from the camera carries
+/// importance the other way, so its throughput is multiplied by (η_i/η_t)² = 1/η² on each
+/// crossing, η = η_t/η_i of the direction the path travels. A path that enters and leaves a
+/// closed object picks up η² · 1/η² = 1 (that is why a lossless sphere in a uniform
+/// environment is invisible).
+#[inline(always)]
+fn sample_dielectric(wo: Vec3, ior: f32, transmission: Vec3, u_lobe: f32) -> Option<BsdfSample> {
+    let entering = wo.z > 0.0;
+    // η_t / η_i for the direction the light travels towards wo, i.e. the side wi is on.
+    let eta = if entering { ior } else { 1.0 / ior };
+    let cos_o = wo.z.abs();
+    let reflectance = fresnel_dielectric(cos_o, eta);
+    if u_lobe < reflectance {
+        return Some(BsdfSample {
+            wi: Vec3::new(-wo.x, -wo.y, wo.z),
+            weight: Vec3::ONE,
+            pdf: reflectance,
+            delta: true,
+        });
+    }
+    let sin2_t = (1.0 - cos_o * cos_o).max(0.0) / (eta * eta);
+    let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
+    let n = if entering { Vec3::Z } else { Vec3::NEG_Z };
+    let wi = -wo / eta + n * (cos_o / eta - cos_t);
+    Some(BsdfSample {
+        wi,
+        weight: transmission / (eta * eta),
+        pdf: 1.0 - reflectance,
+        delta: true,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dielectric_refraction_obeys_snell() {
+        let ior = 1.5;
+        let wo = Vec3::new(0.6, 0.0, 0.8);
+        // u_lobe near 1 always refracts (F < 1 here).
+        let s = Bsdf::Dielectric {
+            ior,
+            transmission: Vec3::ONE,
+        }
+        .sample(wo, Vec2::ZERO, 0.999)
+        .expect("refracts");
+        assert!(s.wi.z < 0.0, "goes inside");
+        let sin_o = (1.0 - wo.z * wo.z).sqrt();
+        let sin_i = (1.0 - s.wi.z * s.wi.z).sqrt();
+        assert!((sin_o - ior * sin_i).abs() < 1e-5, "sin θo = η sin θt");
+        assert!((s.wi.length() - 1.0).abs() < 1e-5);
+        assert!(s.wi.x < 0.0, "refracted ray continues across the normal");
+    }
+
+    #[test]
+    fn total_internal_reflection_always_reflects() {
+        let wo = Vec3::new(0.9, 0.0, -(1.0f32 - 0.81).sqrt());
+        let s = Bsdf::Dielectric {
+            ior: 1.5,
+            transmission: Vec3::ONE,
+        }
+        .sample(wo, Vec2::ZERO, 0.999)
+        .expect("reflects");
+        assert_eq!(s.wi, Vec3::new(-wo.x, -wo.y, wo.z));
+        assert_eq!(s.weight, Vec3::ONE);
+    }
+}
