@@ -9,6 +9,7 @@ pub mod compare;
 pub mod film;
 pub mod image;
 pub mod pipeline;
+pub mod procedural;
 pub mod profile;
 pub mod render;
 pub mod scene;

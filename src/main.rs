@@ -31,6 +31,46 @@ enum Command {
     /// Compare an image with a reference: RMSE, relMSE = mean of (a−b)²/(b²+0.01) over
     /// pixels and channels (B is the reference), and per-channel mean bias.
     Compare(CompareArgs),
+    /// Generate a procedural mesh as an OBJ file (reproducible: the same arguments give the
+    /// same bytes).
+    #[command(subcommand)]
+    Gen(GenCommand),
+}
+
+#[derive(Subcommand)]
+enum GenCommand {
+    /// A geodesic sphere: the icosahedron subdivided LEVELS times (20·4^LEVELS triangles).
+    Icosphere(IcosphereArgs),
+}
+
+#[derive(clap::Args)]
+struct IcosphereArgs {
+    /// Subdivision levels (0 = the icosahedron; 4 = 5120 triangles).
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(0..=9))]
+    levels: u32,
+    /// Radius.
+    #[arg(long, default_value_t = 1.0)]
+    radius: f32,
+    /// Centre, as X,Y,Z.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0,0,0",
+        allow_negative_numbers = true
+    )]
+    center: Vec<f32>,
+    /// Material library to reference (`mtllib`).
+    #[arg(long)]
+    mtllib: Option<String>,
+    /// Material of every face (`usemtl`).
+    #[arg(long)]
+    material: Option<String>,
+    /// Also write vertex normals (smooth shading).
+    #[arg(long)]
+    smooth: bool,
+    /// Output OBJ file.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -121,6 +161,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render_command(args),
         Command::Compare(args) => compare_command(args),
+        Command::Gen(GenCommand::Icosphere(args)) => icosphere_command(args),
     }
 }
 
@@ -225,6 +266,37 @@ fn render_command(args: RenderArgs) -> Result<()> {
         png.display()
     );
     println!("{summary}");
+    Ok(())
+}
+
+fn icosphere_command(args: IcosphereArgs) -> Result<()> {
+    if args.center.len() != 3 {
+        bail!("--center takes three numbers, X,Y,Z");
+    }
+    let centre = glam::Vec3::from_slice(&args.center);
+    if !(args.radius.is_finite() && args.radius > 0.0) || !centre.is_finite() {
+        bail!("--radius must be positive and --center finite");
+    }
+    let triangles: Vec<[glam::Vec3; 3]> = wavepath::procedural::icosphere(args.levels)
+        .into_iter()
+        .map(|t| t.map(|p| centre + args.radius * p))
+        .collect();
+    let options = wavepath::procedural::ObjOptions {
+        mtllib: args.mtllib,
+        material: args.material,
+        smooth_about: args.smooth.then_some(centre),
+    };
+    let file = std::fs::File::create(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let mut out = std::io::BufWriter::new(file);
+    wavepath::procedural::write_obj(&triangles, &options, &mut out)
+        .and_then(|()| std::io::Write::flush(&mut out))
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} triangles to {}",
+        triangles.len(),
+        args.out.display()
+    );
     Ok(())
 }
 

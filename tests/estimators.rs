@@ -1,5 +1,5 @@
-//! `lecture` and `cosine` are two estimators of one integral: on the Cornell box their
-//! images must agree within their combined standard error, block by block.
+//! The estimators are different estimators of one integral: on the same scene their images
+//! must agree within their combined standard error, block by block.
 
 mod common;
 
@@ -46,4 +46,60 @@ fn cornell_box_lecture_and_cosine_agree_within_combined_standard_error() {
         }
     }
     eprintln!("largest |z| over 48 block-channel comparisons: {worst:.2}");
+}
+
+/// Block means of two films compared per channel; returns the largest |z|.
+fn assert_blocks_agree(a: &wavepath::film::Film, b: &wavepath::film::Film, label: &str) -> f64 {
+    let mut worst = 0.0f64;
+    for (block, ((ma, sa), (mb, sb))) in
+        block_means(a, 8).iter().zip(&block_means(b, 8)).enumerate()
+    {
+        for c in 0..3 {
+            let se = (sa[c] * sa[c] + sb[c] * sb[c]).sqrt();
+            assert!(se > 0.0);
+            let z = (ma[c] - mb[c]) / se;
+            worst = worst.max(z.abs());
+            assert!(
+                z.abs() < 4.0,
+                "{label}, block {block} channel {c}: {} vs {} (se {se}, z {z:.2})",
+                ma[c],
+                mb[c]
+            );
+        }
+    }
+    eprintln!("{label}: largest |z| over 48 block-channel comparisons: {worst:.2}");
+    worst
+}
+
+/// MIS, NEE-only (`cosine`) and BSDF-only on the glossy Cornell box: a rough conductor (where
+/// NEE and BSDF sampling split the work) and a glass sphere (delta: only BSDF sampling
+/// reaches the light through it, and every estimator counts that light in full).
+#[test]
+fn glossy_cornell_box_mis_nee_only_and_bsdf_only_agree() {
+    let film_of = |estimator, seed| {
+        let overrides = Overrides {
+            spp: Some(1024),
+            seed: Some(seed),
+            width: Some(32),
+            height: Some(32),
+            threads: Some(2),
+            estimator: Some(estimator),
+            ..Default::default()
+        };
+        let prepared = prepare(
+            &scene_path("cornell-box-glossy/scene.toml"),
+            &overrides,
+            |_| {},
+        )
+        .expect("scene loads");
+        render(&prepared.world, &prepared.settings, |_| {})
+            .expect("renders")
+            .film
+    };
+    let mis = film_of(EstimatorKind::Mis, 1);
+    let nee = film_of(EstimatorKind::Cosine, 2);
+    let bsdf = film_of(EstimatorKind::Bsdf, 3);
+    assert_blocks_agree(&mis, &nee, "mis vs cosine");
+    assert_blocks_agree(&mis, &bsdf, "mis vs bsdf");
+    assert_blocks_agree(&nee, &bsdf, "cosine vs bsdf");
 }

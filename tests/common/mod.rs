@@ -79,67 +79,11 @@ pub fn inward_cube() -> Vec<InputTriangle> {
         .collect()
 }
 
-/// A geodesic unit sphere: the icosahedron with each face split into 4 `levels` times and
-/// the vertices pushed onto the sphere, wound so that every normal points inwards.
+/// The geodesic unit sphere of [`wavepath::procedural::icosphere`], wound so that every
+/// normal points inwards.
 pub fn inward_icosphere(levels: u32) -> Vec<InputTriangle> {
-    let t = (1.0 + 5.0f32.sqrt()) / 2.0;
-    let corners = [
-        (-1., t, 0.),
-        (1., t, 0.),
-        (-1., -t, 0.),
-        (1., -t, 0.),
-        (0., -1., t),
-        (0., 1., t),
-        (0., -1., -t),
-        (0., 1., -t),
-        (t, 0., -1.),
-        (t, 0., 1.),
-        (-t, 0., -1.),
-        (-t, 0., 1.),
-    ];
-    let v: Vec<Vec3> = corners
-        .iter()
-        .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
-        .collect();
-    // The icosahedron's faces, counter-clockwise seen from outside.
-    let faces = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    let mut tris: Vec<[Vec3; 3]> = faces.iter().map(|f| [v[f[0]], v[f[1]], v[f[2]]]).collect();
-    for _ in 0..levels {
-        tris = tris
-            .iter()
-            .flat_map(|&[a, b, c]| {
-                let (ab, bc, ca) = (
-                    (a + b).normalize(),
-                    (b + c).normalize(),
-                    (c + a).normalize(),
-                );
-                [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
-            })
-            .collect();
-    }
-    // Reversed winding: the normals point into the sphere.
-    tris.into_iter()
+    wavepath::procedural::icosphere(levels)
+        .into_iter()
         .map(|[a, b, c]| InputTriangle {
             positions: [a, c, b],
             normals: None,
