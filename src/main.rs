@@ -274,7 +274,7 @@ fn icosphere_command(args: IcosphereArgs) -> Result<()> {
         bail!("--center takes three numbers, X,Y,Z");
     }
     let centre = glam::Vec3::from_slice(&args.center);
-    if !(args.radius.is_finite() && args.radius > 0.0) || !centre.is_finite() {
+    if !(args.radius.is_finite() && args.radius > 0.0 && centre.is_finite()) {
         bail!("--radius must be positive and --center finite");
     }
     let triangles: Vec<[glam::Vec3; 3]> = wavepath::procedural::icosphere(args.levels)
