@@ -22,12 +22,13 @@ use std::sync::Mutex;
 use std::time::Instant;
 use wavepath_stages::accumulate::accumulate;
 use wavepath_stages::compact::compact;
+use wavepath_stages::escape::escape;
 use wavepath_stages::estimator::{BsdfOnly, Cosine, Estimator, EstimatorKind, Lecture, Mis};
 use wavepath_stages::film::FilmTile;
 use wavepath_stages::generate::generate;
 use wavepath_stages::intersect::intersect;
 use wavepath_stages::occlude::occlude;
-use wavepath_stages::queue::{HitQueue, PathQueue, ShadowQueue};
+use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
 use wavepath_stages::shade::shade;
 use wavepath_stages::world::World;
 
@@ -105,16 +106,19 @@ struct Scratch {
     paths: PathQueue,
     hits: HitQueue,
     shadows: ShadowQueue,
+    /// Sized 0 when the scene has no environment: the escape stage does not exist then.
+    escaped: EscapedQueue,
     finished: Vec<Vec3>,
     profile: Profile,
 }
 
 impl Scratch {
-    fn new(capacity: usize) -> Self {
+    fn new(capacity: usize, environment: bool) -> Self {
         Self {
             paths: PathQueue::with_capacity(capacity),
             hits: HitQueue::with_capacity(capacity),
             shadows: ShadowQueue::with_capacity(capacity),
+            escaped: EscapedQueue::with_capacity(if environment { capacity } else { 0 }),
             finished: vec![Vec3::ZERO; capacity],
             profile: Profile::default(),
         }
@@ -145,7 +149,12 @@ pub fn render(
     let capacity = (side * side * samples_per_pass) as usize;
     let mut film = Film::new(world.camera.width(), world.camera.height(), side);
     let scratch: Vec<CachePadded<Mutex<Scratch>>> = (0..pool.current_num_threads())
-        .map(|_| CachePadded::new(Mutex::new(Scratch::new(capacity))))
+        .map(|_| {
+            CachePadded::new(Mutex::new(Scratch::new(
+                capacity,
+                world.environment.is_some(),
+            )))
+        })
         .collect();
     let passes = settings.spp.div_ceil(samples_per_pass);
 
@@ -211,6 +220,7 @@ fn trace_batch<E: Estimator>(
         paths,
         hits,
         shadows,
+        escaped,
         finished,
         profile,
     } = s;
@@ -234,9 +244,15 @@ fn trace_batch<E: Estimator>(
         profile.record(Stage::Intersect, t, n, n);
 
         let t = Instant::now();
-        let shaded = shade::<E>(world, bounce, paths, hits, shadows);
+        let shaded = shade::<E>(world, bounce, paths, hits, shadows, escaped);
         profile.record(Stage::Shade, t, n, shaded.shadow_rays);
         profile.missed_rays += shaded.missed as u64;
+
+        if world.environment.is_some() {
+            let t = Instant::now();
+            let lit = escape::<E>(world, bounce, escaped, paths);
+            profile.record(Stage::Escape, t, escaped.len(), lit);
+        }
 
         let t = Instant::now();
         let unblocked = occlude(world, shadows, paths);

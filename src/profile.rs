@@ -7,7 +7,7 @@
 
 use serde::Serialize;
 use std::time::Instant;
-use wavepath_stages::queue::{HitQueue, PathQueue, ShadowQueue};
+use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
 
 /// The stages of the pipeline, in the order a wave runs them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -18,6 +18,8 @@ pub enum Stage {
     Intersect,
     /// Emission, NEE, continuation.
     Shade,
+    /// Environment radiance for rays that left the scene (only with an environment).
+    Escape,
     /// Shadow rays.
     Occlude,
     /// Russian roulette and compaction.
@@ -28,10 +30,11 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
         Stage::Generate,
         Stage::Intersect,
         Stage::Shade,
+        Stage::Escape,
         Stage::Occlude,
         Stage::Compact,
         Stage::Accumulate,
@@ -43,6 +46,7 @@ impl Stage {
             Stage::Generate => "generate",
             Stage::Intersect => "intersect",
             Stage::Shade => "shade",
+            Stage::Escape => "escape",
             Stage::Occlude => "occlude",
             Stage::Compact => "compact",
             Stage::Accumulate => "accumulate",
@@ -61,6 +65,8 @@ impl Stage {
             Stage::Shade => {
                 HitQueue::ITEM_BYTES + PathQueue::ITEM_BYTES + 3 * V3 + ShadowQueue::ITEM_BYTES
             }
+            // Reads an index, the path's direction, pdf and throughput, updates its radiance.
+            Stage::Escape => EscapedQueue::ITEM_BYTES + 2 * V3 + 4 + 2 * V3,
             // Reads a shadow ray, updates a radiance.
             Stage::Occlude => ShadowQueue::ITEM_BYTES + 2 * V3,
             // Reads a path, writes it (survivor) or its radiance (ended).
@@ -88,7 +94,7 @@ pub struct StageStat {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Profile {
     /// Indexed by `Stage as usize`.
-    pub stages: [StageStat; 6],
+    pub stages: [StageStat; 7],
     /// Closest-hit rays that hit nothing (left the scene).
     pub missed_rays: u64,
 }
@@ -137,8 +143,13 @@ impl Profile {
             "stage", "calls", "items in", "items out", "seconds", "%", "Mitems/s", "B/item"
         );
         let mut covered = 0.0;
+        let mut left_out = Vec::new();
         for stage in Stage::ALL {
             let s = self.get(stage);
+            if s.calls == 0 {
+                left_out.push(stage.name());
+                continue;
+            }
             let seconds = s.nanos as f64 * 1e-9 / threads.max(1) as f64;
             covered += seconds;
             out += &format!(
@@ -162,6 +173,12 @@ impl Profile {
             covered,
             100.0 * covered / render_seconds.max(1e-12)
         );
+        if !left_out.is_empty() {
+            out += &format!(
+                "left out (the scene does not need them): {}\n",
+                left_out.join(", ")
+            );
+        }
         out
     }
 }

@@ -16,6 +16,17 @@ pub struct SceneFile {
     /// The meshes; at least one.
     #[serde(default)]
     pub mesh: Vec<MeshSection>,
+    /// Radiance from infinitely far away.
+    pub environment: Option<EnvironmentSection>,
+}
+
+/// `[environment]`: a constant radiance, or a latitude–longitude EXR map (exactly one).
+#[derive(Debug, Deserialize)]
+pub struct EnvironmentSection {
+    /// Constant radiance from every direction.
+    pub radiance: Option<[f32; 3]>,
+    /// A latitude–longitude EXR, relative to the scene file.
+    pub file: Option<String>,
 }
 
 /// `[camera]`: a pinhole camera.

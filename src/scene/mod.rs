@@ -9,6 +9,7 @@ use anyhow::{Context, Result, bail};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 use wavepath_stages::camera::Camera;
+use wavepath_stages::environment::{Environment, EnvironmentMap};
 use wavepath_stages::world::SceneInput;
 
 /// A loaded scene, ready to build a world from.
@@ -85,7 +86,10 @@ fn load_toml(path: &Path) -> Result<Scene> {
     let spp = positive(file.render.spp, "render.spp", path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     let objs: Vec<PathBuf> = file.mesh.iter().map(|m| dir.join(&m.obj)).collect();
-    let input = load_meshes(&objs, &mut warnings)?;
+    let mut input = load_meshes(&objs, &mut warnings)?;
+    if let Some(env) = &file.environment {
+        input.environment = Some(environment(env, dir, path)?);
+    }
     let view = match &file.camera {
         Some(c) => View {
             origin: c.origin.into(),
@@ -105,6 +109,34 @@ fn load_toml(path: &Path) -> Result<Scene> {
         name: default_name(path),
         warnings,
     })
+}
+
+/// The environment a `[environment]` section describes.
+fn environment(section: &file::EnvironmentSection, dir: &Path, path: &Path) -> Result<Environment> {
+    match (&section.radiance, &section.file) {
+        (Some(r), None) => {
+            let radiance = Vec3::from(*r);
+            if !radiance.is_finite() || radiance.min_element() < 0.0 {
+                bail!(
+                    "{}: `environment.radiance` must be finite and non-negative",
+                    path.display()
+                );
+            }
+            Ok(Environment::Constant(radiance))
+        }
+        (None, Some(f)) => {
+            let map_path = dir.join(f);
+            let image = crate::image::Image::read_exr(&map_path)?;
+            let texels = image.pixels.iter().map(|p| Vec3::from(*p)).collect();
+            let map = EnvironmentMap::new(image.width as usize, image.height as usize, texels)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", map_path.display()))?;
+            Ok(Environment::Map(map))
+        }
+        _ => bail!(
+            "{}: [environment] takes exactly one of `radiance` or `file`",
+            path.display()
+        ),
+    }
 }
 
 fn load_bare_obj(path: &Path) -> Result<Scene> {

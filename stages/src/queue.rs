@@ -136,6 +136,15 @@ soa_queue! {
 }
 
 soa_queue! {
+    /// Paths whose ray left the scene, for the escape stage (which exists only when the
+    /// scene has an environment).
+    pub struct EscapedQueue / EscapedItem {
+        /// Index of the path in the [`PathQueue`] of this wave.
+        pub path: u32,
+    }
+}
+
+soa_queue! {
     /// Shadow rays from next-event estimation, each carrying the contribution it adds to
     /// its path if nothing blocks it.
     pub struct ShadowQueue / ShadowItem {

@@ -25,7 +25,7 @@
 
 use crate::bsdf::BsdfSample;
 use crate::estimator::{Estimator, power_heuristic};
-use crate::queue::{HitQueue, PathQueue, ShadowItem, ShadowQueue};
+use crate::queue::{EscapedItem, EscapedQueue, HitQueue, PathQueue, ShadowItem, ShadowQueue};
 use crate::rng::{dim, uniform};
 use crate::surface::{hit_point, offset_origin};
 use crate::warp::{UNIFORM_HEMISPHERE_PDF, orthonormal_basis, uniform_hemisphere};
@@ -47,31 +47,52 @@ pub struct ShadeCounts {
 
 /// Shades vertex `bounce` (0 = the camera ray's hit) of every path: emission, one NEE
 /// shadow ray per non-delta hit into `shadows`, and the continuation ray written back into
-/// `paths`. Paths whose ray missed, or whose continuation carries nothing, are marked not
-/// alive.
+/// `paths`. Paths whose ray missed end here; when the scene has an environment their indices
+/// go to `escaped` for the escape stage. Paths whose continuation carries nothing are marked
+/// not alive too.
 pub fn shade<E: Estimator>(
     world: &World,
     bounce: u32,
     paths: &mut PathQueue,
     hits: &HitQueue,
     shadows: &mut ShadowQueue,
+    escaped: &mut EscapedQueue,
 ) -> ShadeCounts {
-    // Hoisted so that flat-shaded scenes never test for vertex normals per ray.
-    match world.shading_normals {
-        None => shade_with::<E, false>(world, bounce, paths, hits, shadows),
-        Some(_) => shade_with::<E, true>(world, bounce, paths, hits, shadows),
+    // Hoisted so that a scene pays per ray only for the features it has.
+    match (world.shading_normals.is_some(), world.environment.is_some()) {
+        (false, false) => {
+            shade_with::<E, false, false>(world, bounce, paths, hits, shadows, escaped)
+        }
+        (true, false) => shade_with::<E, true, false>(world, bounce, paths, hits, shadows, escaped),
+        (false, true) => shade_with::<E, false, true>(world, bounce, paths, hits, shadows, escaped),
+        (true, true) => shade_with::<E, true, true>(world, bounce, paths, hits, shadows, escaped),
     }
 }
 
-fn shade_with<E: Estimator, const SMOOTH: bool>(
+/// A light sample as NEE uses it: where it is, what it sends, and how likely it was.
+struct LightPoint {
+    /// Unit direction from the shading point towards the light.
+    direction: Vec3,
+    /// Radiance arriving along it.
+    radiance: Vec3,
+    /// Density per solid angle of having sampled that direction (selection included).
+    pdf: f32,
+    /// The point and normal on an emitting triangle; `None` for the environment (infinitely far).
+    target: Option<(Vec3, Vec3)>,
+}
+
+fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
     world: &World,
     bounce: u32,
     paths: &mut PathQueue,
     hits: &HitQueue,
     shadows: &mut ShadowQueue,
+    escaped: &mut EscapedQueue,
 ) -> ShadeCounts {
     shadows.clear();
+    escaped.clear();
     let mut missed = 0;
+    let environment_selection = world.environment_selection;
     let lights = &world.lights;
     let d = |which| dim::at_bounce(bounce, which);
 
@@ -80,6 +101,9 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
         if triangle == NO_HIT {
             paths.alive[i] = false;
             missed += 1;
+            if ENV {
+                escaped.push(EscapedItem { path: i as u32 });
+            }
             continue;
         }
         let ray_direction = paths.direction[i];
@@ -136,38 +160,65 @@ fn shade_with<E: Estimator, const SMOOTH: bool>(
         // Contribution from the light source: x' with density pdf_area per unit area, which
         // dω = cos θ' dA / |x' − p|² turns into light_pdf per solid angle.
         if E::NEE && !bsdf.is_delta() {
-            let light = lights.sample(
-                uniform(key, d(dim::LIGHT_SELECT)),
-                Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V))),
-            );
-            let to_light = light.position - p;
-            let distance_sq = to_light.length_squared();
-            let wi_world = to_light / distance_sq.sqrt();
-            let cos_theta_light = -light.normal.dot(wi_world);
-            if cos_theta_light > 0.0 && distance_sq > 0.0 && geometric.dot(wi_world) > 0.0 {
-                let wi = to_local(wi_world);
+            let u_select = uniform(key, d(dim::LIGHT_SELECT));
+            let u_point = Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V)));
+            let light = if ENV && (u_select < environment_selection || lights.is_empty()) {
+                world.environment.as_ref().map(|environment| {
+                    let s = environment.sample(u_point);
+                    LightPoint {
+                        direction: s.direction,
+                        radiance: s.radiance,
+                        pdf: s.pdf * environment_selection,
+                        target: None,
+                    }
+                })
+            } else {
+                let u = if ENV {
+                    (u_select - environment_selection) / (1.0 - environment_selection)
+                } else {
+                    u_select
+                };
+                let l = lights.sample(u.min(1.0 - f32::EPSILON), u_point);
+                let to_light = l.position - p;
+                let distance_sq = to_light.length_squared();
+                let direction = to_light / distance_sq.sqrt();
+                let cos_theta_light = -l.normal.dot(direction);
+                (cos_theta_light > 0.0 && distance_sq > 0.0).then(|| LightPoint {
+                    direction,
+                    radiance: l.emission,
+                    pdf: l.pdf_area * (1.0 - environment_selection) * distance_sq / cos_theta_light,
+                    target: Some((l.position, l.normal)),
+                })
+            };
+            if let Some(light) = light.filter(|l| l.pdf > 0.0 && geometric.dot(l.direction) > 0.0) {
+                let wi = to_local(light.direction);
                 let f_cos = bsdf.eval(wo, wi);
                 if f_cos.max_element() > 0.0 {
-                    let light_pdf = light.pdf_area * distance_sq / cos_theta_light;
                     let weight = if E::MIS {
-                        power_heuristic(light_pdf, bsdf.pdf(wo, wi))
+                        power_heuristic(light.pdf, bsdf.pdf(wo, wi))
                     } else {
                         1.0
                     };
-                    let contribution = throughput * f_cos * light.emission * (weight / light_pdf);
+                    let contribution = throughput * f_cos * light.radiance * (weight / light.pdf);
                     if contribution.max_element() > 0.0 {
-                        // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing ray
-                        // aimed at a point exactly on the emitter's plane would otherwise
-                        // cross that plane within rounding of the point and be counted as
-                        // blocked.
-                        let origin = offset_origin(p, geometric, wi_world);
-                        let target = offset_origin(light.position, light.normal, -wi_world);
-                        let span = target - origin;
-                        let distance = span.length();
+                        let origin = offset_origin(p, geometric, light.direction);
+                        let (direction, distance) = match light.target {
+                            // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing
+                            // ray aimed at a point exactly on the emitter's plane would
+                            // otherwise cross that plane within rounding of the point and
+                            // be counted as blocked.
+                            Some((position, normal)) => {
+                                let span =
+                                    offset_origin(position, normal, -light.direction) - origin;
+                                let length = span.length();
+                                (span / length, length * (1.0 - SHADOW_EPSILON))
+                            }
+                            None => (light.direction, f32::INFINITY),
+                        };
                         shadows.push(ShadowItem {
                             origin,
-                            direction: span / distance,
-                            distance: distance * (1.0 - SHADOW_EPSILON),
+                            direction,
+                            distance,
                             contribution,
                             path: i as u32,
                         });

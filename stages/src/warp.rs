@@ -22,6 +22,15 @@ pub fn uniform_hemisphere(u: Vec2) -> Vec3 {
     Vec3::new(r * c, r * s, z)
 }
 
+/// A direction uniformly distributed over the whole sphere (density 1/4π).
+#[inline(always)]
+pub fn uniform_sphere(u: Vec2) -> Vec3 {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let (s, c) = (2.0 * PI * u.y).sin_cos();
+    Vec3::new(r * c, r * s, z)
+}
+
 /// A direction over the hemisphere z ≥ 0 with density cos θ / π (Malley's method: a
 /// uniform point on the unit disk, lifted to the hemisphere).
 #[inline(always)]

@@ -3,6 +3,7 @@
 
 use crate::bsdf::Bsdf;
 use crate::camera::Camera;
+use crate::environment::Environment;
 use crate::lights::{LightTriangle, Lights, triangle_area};
 use crate::watertight::ShearedRay;
 use glam::{Vec3, Vec3A};
@@ -60,6 +61,8 @@ pub struct SceneInput {
     pub triangles: Vec<InputTriangle>,
     /// The materials the triangles index.
     pub materials: Vec<Material>,
+    /// Radiance from infinitely far away, if the scene has any.
+    pub environment: Option<Environment>,
 }
 
 /// Which of obvhs's BVH layouts the intersect and occlude stages traverse.
@@ -97,8 +100,8 @@ pub struct Surface {
 /// Why a world cannot be built.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum WorldError {
-    /// No triangle's material emits: the image would be black.
-    #[error("the scene has no emitters (no material with a positive Ke)")]
+    /// No triangle's material emits and there is no environment: the image would be black.
+    #[error("the scene has no emitters (no material with a positive Ke, and no [environment])")]
     NoEmitters,
     /// The scene has no triangles at all.
     #[error("the scene has no triangles")]
@@ -123,8 +126,13 @@ pub struct World {
     pub shading_normals: Option<Vec<[Vec3; 3]>>,
     /// The materials.
     pub materials: Vec<Material>,
-    /// The emitters, for next-event estimation.
+    /// The emitting triangles, for next-event estimation.
     pub lights: Lights,
+    /// The environment, if any.
+    pub environment: Option<Environment>,
+    /// The probability that next-event estimation samples the environment rather than an
+    /// emitting triangle (0 without an environment, 1 without emitting triangles).
+    pub environment_selection: f32,
     /// Wall time of the BVH build.
     pub build_time: Duration,
 }
@@ -157,9 +165,16 @@ impl World {
                 })
                 .collect(),
         );
-        if lights.is_empty() {
+        if lights.is_empty() && scene.environment.is_none() {
             return Err(WorldError::NoEmitters);
         }
+        // Light samples are shared between the environment and the triangles; half each is
+        // simple and never starves either (a power-based split needs the scene's extent).
+        let environment_selection = match (&scene.environment, lights.is_empty()) {
+            (None, _) => 0.0,
+            (Some(_), true) => 1.0,
+            (Some(_), false) => 0.5,
+        };
 
         let tris: Vec<Triangle> = scene
             .triangles
@@ -195,7 +210,7 @@ impl World {
             .map(|t| {
                 let material = &scene.materials[t.material as usize];
                 let emitter_pdf = if material.is_emissive() && triangle_area(t.positions) > 0.0 {
-                    lights.area_pdf(material.emission)
+                    lights.area_pdf(material.emission) * (1.0 - environment_selection)
                 } else {
                     0.0
                 };
@@ -225,6 +240,8 @@ impl World {
             shading_normals,
             materials: scene.materials.clone(),
             lights,
+            environment: scene.environment.clone(),
+            environment_selection,
             build_time,
         })
     }

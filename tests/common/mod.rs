@@ -98,6 +98,7 @@ pub fn furnace_of(triangles: Vec<InputTriangle>, rho: f32, le: f32) -> SceneInpu
     SceneInput {
         triangles,
         materials: vec![Material::diffuse(Vec3::splat(rho), Vec3::splat(le))],
+        environment: None,
     }
 }
 
