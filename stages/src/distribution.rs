@@ -71,7 +71,10 @@ impl Distribution1D {
         } else {
             0.5
         };
-        let x = ((i as f32 + offset.clamp(0.0, 1.0)) / n as f32).min(1.0 - f32::EPSILON);
+        // Strictly inside (0, 1): an end point can be a pole of a spherical map, where
+        // the density per solid angle is 0 or undefined.
+        let x = ((i as f32 + offset.clamp(0.0, 1.0)) / n as f32)
+            .clamp(f32::EPSILON, 1.0 - f32::EPSILON);
         (x, self.func[i] / self.integral, i)
     }
 

@@ -86,7 +86,11 @@ impl EnvironmentMap {
     }
 
     fn uv(direction: Vec3) -> [f32; 2] {
-        let theta = direction.y.clamp(-1.0, 1.0).acos();
+        // atan2 rather than acos(y): near the poles cos θ rounds to ±1 in f32 (for θ below
+        // about 3.5e-4), which would put sampled directions exactly on the pole, sin θ = 0.
+        let theta = (direction.x * direction.x + direction.z * direction.z)
+            .sqrt()
+            .atan2(direction.y);
         let phi = direction.z.atan2(direction.x);
         let u = (phi / (2.0 * PI)).rem_euclid(1.0);
         [

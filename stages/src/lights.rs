@@ -6,6 +6,7 @@
 //! emission (the Cornell box, or any scene with a single light material) that is the
 //! lecture's choice in proportion to area, and the point's density is exactly 1/A.
 
+use crate::surface::{SurfacePoint, point_from_barycentric};
 use crate::warp::uniform_triangle;
 use glam::{Vec2, Vec3};
 
@@ -23,7 +24,9 @@ pub struct LightTriangle {
 /// A point sampled on an emitter.
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {
-    /// The point.
+    /// The point, with its rounding-error bound (shadow rays leave it by that much).
+    pub point: SurfacePoint,
+    /// The point's position.
     pub position: Vec3,
     /// Unit normal of the emitting side at the point.
     pub normal: Vec3,
@@ -123,9 +126,10 @@ impl Lights {
             .min(self.triangles.len() - 1);
         let light = &self.triangles[index];
         let b = uniform_triangle(u_point);
-        let [v0, v1, v2] = light.vertices;
+        let point = point_from_barycentric(light.vertices, b.x, b.y);
         LightSample {
-            position: (1.0 - b.x - b.y) * v0 + b.x * v1 + b.y * v2,
+            point,
+            position: point.position,
             normal: light.normal,
             emission: light.emission,
             pdf_area: self.area_pdf(light.emission),

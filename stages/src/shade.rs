@@ -27,7 +27,7 @@ use crate::bsdf::BsdfSample;
 use crate::estimator::{Estimator, power_heuristic};
 use crate::queue::{EscapedItem, EscapedQueue, HitQueue, PathQueue, ShadowItem, ShadowQueue};
 use crate::rng::{dim, uniform};
-use crate::surface::{hit_point, offset_origin};
+use crate::surface::{SurfacePoint, hit_point, offset_origin};
 use crate::warp::{UNIFORM_HEMISPHERE_PDF, orthonormal_basis, uniform_hemisphere};
 use crate::world::{NO_HIT, World};
 use glam::{Vec2, Vec3};
@@ -78,7 +78,7 @@ struct LightPoint {
     /// Density per solid angle of having sampled that direction (selection included).
     pdf: f32,
     /// The point and normal on an emitting triangle; `None` for the environment (infinitely far).
-    target: Option<(Vec3, Vec3)>,
+    target: Option<(SurfacePoint, Vec3)>,
 }
 
 fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
@@ -187,7 +187,7 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
                     direction,
                     radiance: l.emission,
                     pdf: l.pdf_area * (1.0 - environment_selection) * distance_sq / cos_theta_light,
-                    target: Some((l.position, l.normal)),
+                    target: Some((l.point, l.normal)),
                 })
             };
             if let Some(light) = light.filter(|l| l.pdf > 0.0 && geometric.dot(l.direction) > 0.0) {
@@ -201,15 +201,14 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
                     };
                     let contribution = throughput * f_cos * light.radiance * (weight / light.pdf);
                     if contribution.max_element() > 0.0 {
-                        let origin = offset_origin(p, geometric, light.direction);
+                        let origin = offset_origin(&hit, geometric, light.direction);
                         let (direction, distance) = match light.target {
                             // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing
                             // ray aimed at a point exactly on the emitter's plane would
                             // otherwise cross that plane within rounding of the point and
                             // be counted as blocked.
-                            Some((position, normal)) => {
-                                let span =
-                                    offset_origin(position, normal, -light.direction) - origin;
+                            Some((point, normal)) => {
+                                let span = offset_origin(&point, normal, -light.direction) - origin;
                                 let length = span.length();
                                 (span / length, length * (1.0 - SHADOW_EPSILON))
                             }
@@ -264,7 +263,7 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
         }
         paths.throughput[i] = throughput * sample.weight;
         paths.prev_pdf[i] = if sample.delta { 0.0 } else { sample.pdf };
-        paths.origin[i] = offset_origin(p, geometric, next);
+        paths.origin[i] = offset_origin(&hit, geometric, next);
         paths.direction[i] = next;
     }
     ShadeCounts {

@@ -2,20 +2,38 @@
 //! surface it leaves.
 //!
 //! A fixed epsilon either leaks light (too small for large coordinates) or opens gaps at
-//! contacts (too large for small ones). The hit point is interpolated from barycentrics
-//! (whose error does not grow with the ray's length, unlike `origin + t · direction`), and
-//! spawned rays start a fixed number of float ulps off the surface along its normal, with
-//! an absolute floor near the origin where ulps vanish (Wächter and Binder, "A Fast and
-//! Robust Method for Avoiding Self-Intersection", Ray Tracing Gems, ch. 6). The offset
-//! scales with the coordinates' magnitude, as the rounding error it guards against does.
+//! contacts (too large for small ones). Two bounds are combined instead:
+//!
+//! - the rounding error of the interpolated point itself, γ₇ · Σ |bᵢ vᵢ| per coordinate
+//!   (pbrt-v4 §6.8), plus γ₁₆ · max |vᵢ| for the error of the *next* intersection test, which
+//!   computes t from the triangle's vertex coordinates: a point near the centre of a large
+//!   triangle inherits the error of its large vertices (a floor with corners at ±1000 gives
+//!   ~1e-3, while the point's coordinates are ~0 and, on the plane y = 0, its own y is exact);
+//! - then a fixed number of float ulps along the normal, with an absolute floor near the
+//!   origin where ulps vanish (Wächter and Binder, "A Fast and Robust Method for Avoiding
+//!   Self-Intersection", Ray Tracing Gems, ch. 6), which covers the error of the next
+//!   intersection test.
+//!
+//! With the second alone, 5 % of the shadow rays from a 2000-unit floor re-hit it
+//! (`tests/environment.rs`); with the first alone, a point exactly on an axis plane through
+//! the origin has a zero error box.
 
 use glam::Vec3;
 
-/// A point on a triangle.
+/// γ(n) of Higham's error analysis: the bound on the relative error of n rounded f32
+/// operations (unit roundoff 2⁻²⁴).
+pub const fn gamma(n: u32) -> f32 {
+    let e = (n as f32) * f32::EPSILON * 0.5;
+    e / (1.0 - e)
+}
+
+/// A point on a triangle with a bound on its rounding error.
 #[derive(Clone, Copy, Debug)]
 pub struct SurfacePoint {
     /// The interpolated position.
     pub position: Vec3,
+    /// Per-coordinate bound on |computed − exact position|.
+    pub error: Vec3,
     /// Barycentric weights of the triangle's vertices (v0, v1, v2).
     pub barycentric: Vec3,
 }
@@ -40,8 +58,14 @@ pub fn hit_point(v: [Vec3; 3], origin: Vec3, direction: Vec3) -> SurfacePoint {
 #[inline(always)]
 pub fn point_from_barycentric(v: [Vec3; 3], b1: f32, b2: f32) -> SurfacePoint {
     let b0 = 1.0 - b1 - b2;
+    let (p0, p1, p2) = (b0 * v[0], b1 * v[1], b2 * v[2]);
+    // The next intersection test with this triangle (or its neighbours) computes t from
+    // vertex coordinates of this magnitude: its error scales with them, not with the
+    // point's own coordinates.
+    let vertex_scale = v[0].abs().max(v[1].abs()).max(v[2].abs()).max_element();
     SurfacePoint {
-        position: b0 * v[0] + b1 * v[1] + b2 * v[2],
+        position: p0 + p1 + p2,
+        error: gamma(7) * (p0.abs() + p1.abs() + p2.abs()) + Vec3::splat(gamma(16) * vertex_scale),
         barycentric: Vec3::new(b0, b1, b2),
     }
 }
@@ -53,15 +77,16 @@ const FLOAT_SCALE: f32 = 1.0 / 65536.0;
 /// The offset in ulps, per unit of normal.
 const INT_SCALE: f32 = 256.0;
 
-/// `position` moved off its surface to the side of the unit normal `normal` that `towards`
-/// points into.
+/// `point` moved off its surface to the side of the unit normal `normal` that `towards`
+/// points into: out of its error box, then a fixed number of ulps further.
 #[inline(always)]
-pub fn offset_origin(position: Vec3, normal: Vec3, towards: Vec3) -> Vec3 {
+pub fn offset_origin(point: &SurfacePoint, normal: Vec3, towards: Vec3) -> Vec3 {
     let n = if towards.dot(normal) < 0.0 {
         -normal
     } else {
         normal
     };
+    let position = point.position + normal.abs().dot(point.error) * n;
     let mut out = position;
     for axis in 0..3 {
         let p = position[axis];
@@ -99,16 +124,46 @@ mod tests {
     #[test]
     fn offset_moves_to_the_requested_side_at_every_scale() {
         for scale in [1e-3f32, 1.0, 1e3, 1e6] {
-            let p = Vec3::new(0.7, -2.0, 1.3) * scale;
-            let up = offset_origin(p, Vec3::Y, Vec3::Y);
-            let down = offset_origin(p, Vec3::Y, Vec3::new(0.3, -1.0, 0.0));
-            assert!(up.y > p.y && down.y < p.y, "scale {scale}");
+            let v = [
+                Vec3::new(0.0, -2.0, 0.0),
+                Vec3::new(2.0, -2.0, 0.0),
+                Vec3::new(0.0, -2.0, 2.0),
+            ]
+            .map(|p| p * scale);
+            let point = point_from_barycentric(v, 0.35, 0.3);
+            let p = point.position;
+            let up = offset_origin(&point, Vec3::Y, Vec3::Y);
+            let down = offset_origin(&point, Vec3::Y, Vec3::new(0.3, -1.0, 0.0));
+            assert!(
+                up.y > p.y + point.error.y && down.y < p.y - point.error.y,
+                "scale {scale}"
+            );
             assert_eq!((up.x, up.z), (p.x, p.z), "tangential coordinates untouched");
         }
-        let on_plane = offset_origin(Vec3::new(5.0, 0.0, 5.0), Vec3::Y, Vec3::Y);
+        let on_plane =
+            point_from_barycentric([Vec3::ZERO, Vec3::X, Vec3::Z].map(|p| p * 5.0), 0.2, 0.2);
         assert!(
-            on_plane.y > 0.0,
-            "a point exactly on a plane through the origin still moves"
+            offset_origin(&on_plane, Vec3::Y, Vec3::Y).y > 0.0,
+            "a point on a plane through the origin still moves"
+        );
+    }
+
+    #[test]
+    fn a_point_near_the_centre_of_a_large_triangle_inherits_its_vertices_error() {
+        let v = [
+            Vec3::new(-1000.0, 0.0, -1000.0),
+            Vec3::new(1000.0, 0.0, -1000.0),
+            Vec3::new(0.0, 0.0, 1000.0),
+        ];
+        let p = point_from_barycentric(v, 0.25, 0.5);
+        assert!(p.position.length() < 1.0);
+        assert!(
+            p.error.y > 5e-4,
+            "the error comes from the ±1000 vertices, not from |p| (y is exact)"
+        );
+        assert!(
+            offset_origin(&p, Vec3::Y, Vec3::Y).y > p.error.y,
+            "the origin leaves the error box"
         );
     }
 }
