@@ -90,10 +90,10 @@ struct RenderArgs {
     /// scene's folder for a scene.toml, else after the file, in the current directory].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Estimator: `cosine` (NEE, BSDF-sampled directions, throughput Russian roulette; the
-    /// default, less error per second on the Cornell box, see BENCHMARKS.md), `lecture` (the
-    /// lecture's algorithm exactly: NEE, uniform hemisphere, P_RR = 0.8), `mis` (NEE and BSDF
-    /// sampling combined by the power heuristic) or `bsdf` (BSDF sampling only, no NEE).
+    /// Estimator [default: mis]: `mis` (NEE and BSDF sampling combined by the power
+    /// heuristic; the best error per second measured, see BENCHMARKS.md), `cosine` (NEE,
+    /// BSDF-sampled directions, throughput Russian roulette), `lecture` (the lecture's
+    /// algorithm exactly: NEE, uniform hemisphere, P_RR = 0.8) or `bsdf` (BSDF sampling only).
     #[arg(long, value_enum)]
     estimator: Option<EstimatorArg>,
     /// Image width in pixels [default: the scene file's].

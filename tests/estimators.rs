@@ -48,7 +48,7 @@ fn cornell_box_lecture_and_cosine_agree_within_combined_standard_error() {
     eprintln!("largest |z| over 48 block-channel comparisons: {worst:.2}");
 }
 
-/// Block means of two films compared per channel; returns the largest |z|.
+/// Block means (8×8 pixels) of two films compared per channel at 4σ; returns the largest |z|.
 fn assert_blocks_agree(a: &wavepath::film::Film, b: &wavepath::film::Film, label: &str) -> f64 {
     let mut worst = 0.0f64;
     for (block, ((ma, sa), (mb, sb))) in
@@ -56,7 +56,14 @@ fn assert_blocks_agree(a: &wavepath::film::Film, b: &wavepath::film::Film, label
     {
         for c in 0..3 {
             let se = (sa[c] * sa[c] + sb[c] * sb[c]).sqrt();
-            assert!(se > 0.0);
+            if se == 0.0 {
+                // Both blocks without variance (e.g. only background): they must be equal.
+                assert_eq!(
+                    ma[c], mb[c],
+                    "{label}, block {block} channel {c}: deterministic blocks differ"
+                );
+                continue;
+            }
             let z = (ma[c] - mb[c]) / se;
             worst = worst.max(z.abs());
             assert!(
@@ -67,7 +74,10 @@ fn assert_blocks_agree(a: &wavepath::film::Film, b: &wavepath::film::Film, label
             );
         }
     }
-    eprintln!("{label}: largest |z| over 48 block-channel comparisons: {worst:.2}");
+    eprintln!(
+        "{label}: largest |z| over {} block-channel comparisons: {worst:.2}",
+        3 * block_means(a, 8).len()
+    );
     worst
 }
 

@@ -141,9 +141,9 @@ pub enum EstimatorKind {
     /// [`Lecture`].
     Lecture,
     /// [`Cosine`].
-    #[default]
     Cosine,
-    /// [`Mis`].
+    /// [`Mis`]: the default, the best error per second measured (BENCHMARKS.md).
+    #[default]
     Mis,
     /// [`BsdfOnly`].
     Bsdf,
