@@ -243,3 +243,19 @@ fn camera_looking_nowhere() {
     let case = Case::new(&[("scene.toml", Some(&toml))]);
     assert_clean_error(&case.render("scene.toml", &[]), &["camera"]);
 }
+
+#[test]
+fn environment_sections_that_cannot_be_used() {
+    let both = format!("{TOML}[environment]\nradiance = [1, 1, 1]\nfile = \"sky.exr\"\n");
+    let case = Case::new(&[("scene.toml", Some(&both))]);
+    assert_clean_error(
+        &case.render("scene.toml", &[]),
+        &["scene.toml", "exactly one"],
+    );
+    let missing = format!("{TOML}[environment]\nfile = \"nowhere.exr\"\n");
+    let case = Case::new(&[("scene.toml", Some(&missing))]);
+    assert_clean_error(&case.render("scene.toml", &[]), &["nowhere.exr"]);
+    let negative = format!("{TOML}[environment]\nradiance = [1, -1, 1]\n");
+    let case = Case::new(&[("scene.toml", Some(&negative))]);
+    assert_clean_error(&case.render("scene.toml", &[]), &["environment.radiance"]);
+}
