@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Side-by-side run for BENCHMARKS.md: wavepath (both estimators) and Mitsuba 3 (llvm and
+# Side-by-side run for BENCHMARKS.md: wavepath (mis, cosine, lecture) and Mitsuba 3 (llvm and
 # scalar variants, through ../shared/peers/mitsuba_render.py) render the reference Cornell
 # box at the same spp, interleaved round by round; every image is compared with the
 # 16384-spp reference. Prints one line per run and the medians.
@@ -20,7 +20,7 @@ relmse() { "$wp" compare "$1" "$ref/reference.exr" --json | python3 -c 'import j
 # The first llvm run compiles and caches Mitsuba's kernels: do it before timing.
 "$py" "$peers/mitsuba_render.py" "$ref" 16 "$tmp/warm.exr" --variant llvm_ad_rgb --threads "$threads" > /dev/null
 for round in $(seq "$rounds"); do
-  for est in cosine lecture; do
+  for est in mis cosine lecture; do
     s=$("$wp" render scenes/cornell-box/scene.toml --spp "$spp" --threads "$threads" --estimator "$est" --out "$tmp/wp.exr" 2>/dev/null | tail -n 1 | python3 -c 'import json,sys; print(json.load(sys.stdin)["seconds"])')
     echo "wavepath-$est $round $s $(relmse "$tmp/wp.exr")"
   done

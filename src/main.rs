@@ -244,6 +244,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
         "paths_per_second": output.paths as f64 / output.seconds,
         "rays_per_second": output.rays() as f64 / output.seconds,
         "missed_rays": output.profile.missed_rays,
+        "texture_lookups": output.profile.texture_lookups,
         "nan_or_inf_dropped": output.film.dropped(),
     });
     if let Some(reference) = &reference {

@@ -247,6 +247,7 @@ fn trace_batch<E: Estimator>(
         let shaded = shade::<E>(world, bounce, paths, hits, shadows, escaped);
         profile.record(Stage::Shade, t, n, shaded.shadow_rays);
         profile.missed_rays += shaded.missed as u64;
+        profile.texture_lookups += shaded.texture_lookups as u64;
 
         if world.environment.is_some() {
             let t = Instant::now();

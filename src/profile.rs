@@ -97,6 +97,8 @@ pub struct Profile {
     pub stages: [StageStat; 7],
     /// Closest-hit rays that hit nothing (left the scene).
     pub missed_rays: u64,
+    /// Texture lookups made by the shade stage.
+    pub texture_lookups: u64,
 }
 
 impl Profile {
@@ -119,6 +121,7 @@ impl Profile {
             a.nanos += b.nanos;
         }
         self.missed_rays += other.missed_rays;
+        self.texture_lookups += other.texture_lookups;
     }
 
     /// The stage's record.

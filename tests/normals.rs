@@ -17,7 +17,7 @@ fn obj_vertex_normals_are_read_and_normalised() {
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 2\nvn 0 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n",
     )
     .expect("write");
-    let mesh = wavepath::scene::obj::load(&obj, 0).expect("loads");
+    let mesh = wavepath::scene::obj::load(&obj, 0, 0).expect("loads");
     let normals = mesh.triangles[0].normals.expect("vertex normals kept");
     assert!(
         normals
@@ -27,7 +27,7 @@ fn obj_vertex_normals_are_read_and_normalised() {
 
     std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("write");
     assert!(
-        wavepath::scene::obj::load(&obj, 0)
+        wavepath::scene::obj::load(&obj, 0, 0)
             .expect("loads")
             .triangles[0]
             .normals

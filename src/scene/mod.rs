@@ -160,7 +160,12 @@ fn load_meshes(objs: &[PathBuf], warnings: &mut Vec<String>) -> Result<SceneInpu
     let mut input = SceneInput::default();
     let mut degenerate = 0;
     for obj in objs {
-        let mesh = obj::load(obj, input.materials.len() as u32)?;
+        let mesh = obj::load(
+            obj,
+            input.materials.len() as u32,
+            input.textures.len() as u32,
+        )?;
+        input.textures.extend(mesh.textures);
         degenerate += mesh.degenerate;
         warnings.extend(mesh.warnings);
         input.triangles.extend(mesh.triangles);

@@ -2,20 +2,23 @@
 
 use super::mtl;
 use anyhow::{Context, Result, anyhow, bail};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::cell::RefCell;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use wavepath_stages::bsdf::{Bsdf, MIN_ALPHA};
+use wavepath_stages::texture::Texture;
 use wavepath_stages::world::{InputTriangle, Material};
 
 /// Reflectance of the material given to faces without one (and to every face when the MTL
 /// is missing): a mid grey.
 pub const DEFAULT_REFLECTANCE: f32 = 0.5;
 
-/// The triangles and materials of one OBJ file.
+/// The triangles, materials and textures of one OBJ file.
 #[derive(Debug, Default)]
 pub struct ObjMesh {
+    /// The images the materials' `map_Kd` name, in first-use order.
+    pub textures: Vec<Texture>,
     /// Non-degenerate, finite triangles; material indices are offset as asked.
     pub triangles: Vec<InputTriangle>,
     /// The file's materials, in MTL order, then the default grey.
@@ -26,8 +29,9 @@ pub struct ObjMesh {
     pub warnings: Vec<String>,
 }
 
-/// Loads `path`, numbering its materials from `material_offset`.
-pub fn load(path: &Path, material_offset: u32) -> Result<ObjMesh> {
+/// Loads `path`, numbering its materials from `material_offset` and its textures from
+/// `texture_offset`.
+pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<ObjMesh> {
     let text =
         std::fs::read(path).with_context(|| format!("cannot read OBJ file {}", path.display()))?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -74,6 +78,26 @@ pub fn load(path: &Path, material_offset: u32) -> Result<ObjMesh> {
         }
     };
     mesh.materials = loaded.iter().map(material_from_mtl).collect();
+    for (material, source) in mesh.materials.iter_mut().zip(&loaded) {
+        let Some(name) = &source.diffuse_texture else {
+            continue;
+        };
+        if !matches!(material.bsdf, Bsdf::Lambertian { .. }) {
+            continue;
+        }
+        let texture_path = dir.join(name);
+        match load_texture(&texture_path) {
+            Ok(texture) => {
+                material.texture = Some(texture_offset + mesh.textures.len() as u32);
+                mesh.textures.push(texture);
+            }
+            Err(e) => mesh.warnings.push(format!(
+                "{}: {e:#}; material '{}' is untextured",
+                path.display(),
+                source.name
+            )),
+        }
+    }
     let default_material = material_offset + mesh.materials.len() as u32;
     mesh.materials.push(Material::diffuse(
         Vec3::splat(DEFAULT_REFLECTANCE),
@@ -87,6 +111,8 @@ pub fn load(path: &Path, material_offset: u32) -> Result<ObjMesh> {
         let normals = vec3s(&m.normals)
             .with_context(|| format!("{}: object '{}'", path.display(), model.name))?;
         let has_normals = !m.normal_indices.is_empty() && m.normal_indices.len() == m.indices.len();
+        let uvs: Vec<Vec2> = m.texcoords.chunks_exact(2).map(Vec2::from_slice).collect();
+        let has_uvs = !m.texcoord_indices.is_empty() && m.texcoord_indices.len() == m.indices.len();
         let material = match m.material_id {
             Some(id) if id < loaded.len() => material_offset + id as u32,
             _ => default_material,
@@ -116,9 +142,24 @@ pub fn load(path: &Path, material_offset: u32) -> Result<ObjMesh> {
             } else {
                 None
             };
+            let corner_uvs = if has_uvs {
+                let t = &m.texcoord_indices[3 * f..3 * f + 3];
+                let get = |k: usize| uvs.get(t[k] as usize).copied().filter(|uv| uv.is_finite());
+                match (get(0), get(1), get(2)) {
+                    (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+                    _ => bail!(
+                        "{}: object '{}': texture coordinate index out of range or not finite",
+                        path.display(),
+                        model.name
+                    ),
+                }
+            } else {
+                None
+            };
             mesh.triangles.push(InputTriangle {
                 positions: corner_positions,
                 normals: corner_normals,
+                uvs: corner_uvs,
                 material,
             });
         }
@@ -190,7 +231,42 @@ pub fn material_from_mtl(m: &tobj::Material) -> Material {
             }
         }
     };
-    Material { bsdf, emission }
+    Material {
+        bsdf,
+        emission,
+        texture: None,
+    }
+}
+
+/// An 8-bit sRGB image file (PNG or JPEG) as a linear-RGB texture.
+pub fn load_texture(path: &Path) -> Result<Texture> {
+    let image = image::open(path)
+        .with_context(|| format!("cannot read texture {}", path.display()))?
+        .to_rgb8();
+    let decode: Vec<f32> = (0..=255u8)
+        .map(|c| decode_srgb(f32::from(c) / 255.0))
+        .collect();
+    let texels = image
+        .pixels()
+        .map(|p| {
+            Vec3::new(
+                decode[p[0] as usize],
+                decode[p[1] as usize],
+                decode[p[2] as usize],
+            )
+        })
+        .collect();
+    Texture::new(image.width() as usize, image.height() as usize, texels)
+        .map_err(|e| anyhow!("{}: {e}", path.display()))
+}
+
+/// An sRGB-encoded value in [0, 1] as linear (IEC 61966-2-1).
+pub fn decode_srgb(encoded: f32) -> f32 {
+    if encoded <= 0.040_45 {
+        encoded / 12.92
+    } else {
+        ((encoded + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 /// Groups a flat coordinate list into vectors, refusing NaN and infinity.

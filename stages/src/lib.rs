@@ -32,6 +32,7 @@ pub mod queue;
 pub mod rng;
 pub mod shade;
 pub mod surface;
+pub mod texture;
 pub mod warp;
 pub mod watertight;
 pub mod world;

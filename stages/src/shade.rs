@@ -23,7 +23,7 @@
 //! bounce, which NEE cannot sample. It still reflects with its own BSDF, so the path goes
 //! on from it.
 
-use crate::bsdf::BsdfSample;
+use crate::bsdf::{Bsdf, BsdfSample};
 use crate::estimator::{Estimator, power_heuristic};
 use crate::queue::{EscapedItem, EscapedQueue, HitQueue, PathQueue, ShadowItem, ShadowQueue};
 use crate::rng::{dim, uniform};
@@ -43,6 +43,8 @@ pub struct ShadeCounts {
     pub missed: usize,
     /// Shadow rays queued.
     pub shadow_rays: usize,
+    /// Texture lookups made (0 in a scene without textures: the lookup is compiled out).
+    pub texture_lookups: usize,
 }
 
 /// Shades vertex `bounce` (0 = the camera ray's hit) of every path: emission, one NEE
@@ -58,14 +60,42 @@ pub fn shade<E: Estimator>(
     shadows: &mut ShadowQueue,
     escaped: &mut EscapedQueue,
 ) -> ShadeCounts {
-    // Hoisted so that a scene pays per ray only for the features it has.
-    match (world.shading_normals.is_some(), world.environment.is_some()) {
-        (false, false) => {
-            shade_with::<E, false, false>(world, bounce, paths, hits, shadows, escaped)
-        }
-        (true, false) => shade_with::<E, true, false>(world, bounce, paths, hits, shadows, escaped),
-        (false, true) => shade_with::<E, false, true>(world, bounce, paths, hits, shadows, escaped),
-        (true, true) => shade_with::<E, true, true>(world, bounce, paths, hits, shadows, escaped),
+    // Each feature the scene lacks is compiled out of the kernel it runs, rather than
+    // tested per ray: vertex normals, an environment, textures.
+    if world.shading_normals.is_some() {
+        with_normals::<E, true>(world, bounce, paths, hits, shadows, escaped)
+    } else {
+        with_normals::<E, false>(world, bounce, paths, hits, shadows, escaped)
+    }
+}
+
+fn with_normals<E: Estimator, const SMOOTH: bool>(
+    world: &World,
+    bounce: u32,
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    shadows: &mut ShadowQueue,
+    escaped: &mut EscapedQueue,
+) -> ShadeCounts {
+    if world.environment.is_some() {
+        with_environment::<E, SMOOTH, true>(world, bounce, paths, hits, shadows, escaped)
+    } else {
+        with_environment::<E, SMOOTH, false>(world, bounce, paths, hits, shadows, escaped)
+    }
+}
+
+fn with_environment<E: Estimator, const SMOOTH: bool, const ENV: bool>(
+    world: &World,
+    bounce: u32,
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    shadows: &mut ShadowQueue,
+    escaped: &mut EscapedQueue,
+) -> ShadeCounts {
+    if world.texcoords.is_some() {
+        shade_with::<E, SMOOTH, ENV, true>(world, bounce, paths, hits, shadows, escaped)
+    } else {
+        shade_with::<E, SMOOTH, ENV, false>(world, bounce, paths, hits, shadows, escaped)
     }
 }
 
@@ -81,7 +111,7 @@ struct LightPoint {
     target: Option<(SurfacePoint, Vec3)>,
 }
 
-fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
+fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool, const TEX: bool>(
     world: &World,
     bounce: u32,
     paths: &mut PathQueue,
@@ -92,6 +122,7 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
     shadows.clear();
     escaped.clear();
     let mut missed = 0;
+    let mut texture_lookups = 0;
     let environment_selection = world.environment_selection;
     let lights = &world.lights;
     let d = |which| dim::at_bounce(bounce, which);
@@ -112,8 +143,18 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
         let throughput = paths.throughput[i];
         let surface = world.surfaces[triangle as usize];
         let material = world.materials[surface.material as usize];
-        let bsdf = material.bsdf;
         let hit = hit_point(world.vertices(triangle), paths.origin[i], ray_direction);
+        let bsdf = match (TEX, material.texture, material.bsdf, &world.texcoords) {
+            (true, Some(texture), Bsdf::Lambertian { reflectance }, Some(uvs)) => {
+                let [a, b, c] = uvs[triangle as usize];
+                let uv = hit.barycentric.x * a + hit.barycentric.y * b + hit.barycentric.z * c;
+                texture_lookups += 1;
+                Bsdf::Lambertian {
+                    reflectance: reflectance * world.textures[texture as usize].bilinear(uv),
+                }
+            }
+            (_, _, bsdf, _) => bsdf,
+        };
         let p = hit.position;
 
         // Emission seen by this ray. Emitters are one-sided: they emit towards their
@@ -269,5 +310,6 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool>(
     ShadeCounts {
         missed,
         shadow_rays: shadows.len(),
+        texture_lookups,
     }
 }

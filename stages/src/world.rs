@@ -5,8 +5,9 @@ use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::environment::Environment;
 use crate::lights::{LightTriangle, Lights, triangle_area};
+use crate::texture::Texture;
 use crate::watertight::ShearedRay;
-use glam::{Vec3, Vec3A};
+use glam::{Vec2, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
@@ -26,6 +27,8 @@ pub struct Material {
     pub bsdf: Bsdf,
     /// Emitted radiance (the MTL's `Ke`), from the triangle's counter-clockwise side only.
     pub emission: Vec3,
+    /// Index into the scene's textures: multiplies a Lambertian reflectance (`map_Kd`).
+    pub texture: Option<u32>,
 }
 
 impl Material {
@@ -34,6 +37,7 @@ impl Material {
         Self {
             bsdf: Bsdf::Lambertian { reflectance },
             emission,
+            texture: None,
         }
     }
 
@@ -50,6 +54,8 @@ pub struct InputTriangle {
     pub positions: [Vec3; 3],
     /// Vertex normals, when the mesh has them (smooth shading).
     pub normals: Option<[Vec3; 3]>,
+    /// Texture coordinates, when the mesh has them.
+    pub uvs: Option<[Vec2; 3]>,
     /// Index into the scene's materials.
     pub material: u32,
 }
@@ -63,6 +69,8 @@ pub struct SceneInput {
     pub materials: Vec<Material>,
     /// Radiance from infinitely far away, if the scene has any.
     pub environment: Option<Environment>,
+    /// The images materials' `texture` indices refer to.
+    pub textures: Vec<Texture>,
 }
 
 /// Which of obvhs's BVH layouts the intersect and occlude stages traverse.
@@ -109,6 +117,9 @@ pub enum WorldError {
     /// A triangle names a material that does not exist.
     #[error("triangle {0} names material {1}, but there are only {2}")]
     BadMaterial(usize, u32, usize),
+    /// A material names a texture that does not exist.
+    #[error("material {0} names texture {1}, but there are only {2}")]
+    BadTexture(u32, u32, usize),
 }
 
 /// The compiled scene.
@@ -124,6 +135,10 @@ pub struct World {
     pub surfaces: Vec<Surface>,
     /// Vertex normals of each triangle in BVH order, when the scene has any.
     pub shading_normals: Option<Vec<[Vec3; 3]>>,
+    /// Texture coordinates of each triangle in BVH order, only when a material is textured.
+    pub texcoords: Option<Vec<[Vec2; 3]>>,
+    /// The textures.
+    pub textures: Vec<Texture>,
     /// The materials.
     pub materials: Vec<Material>,
     /// The emitting triangles, for next-event estimation.
@@ -232,8 +247,18 @@ impl World {
                     .map(|t| t.normals.unwrap_or([geometric_normal(t.positions); 3]))
                     .collect()
             });
+        let textured = scene.materials.iter().any(|m| m.texture.is_some());
+        let texcoords = textured.then(|| {
+            order
+                .iter()
+                .map(in_order)
+                .map(|t| t.uvs.unwrap_or([Vec2::ZERO; 3]))
+                .collect()
+        });
         Ok(Self {
             camera,
+            texcoords,
+            textures: scene.textures.clone(),
             accel,
             triangles,
             surfaces,

@@ -67,11 +67,13 @@ pub fn inward_cube() -> Vec<InputTriangle> {
                 InputTriangle {
                     positions: [*a, *d, *c],
                     normals: None,
+                    uvs: None,
                     material: 0,
                 },
                 InputTriangle {
                     positions: [*a, *c, *b],
                     normals: None,
+                    uvs: None,
                     material: 0,
                 },
             ]
@@ -87,6 +89,7 @@ pub fn inward_icosphere(levels: u32) -> Vec<InputTriangle> {
         .map(|[a, b, c]| InputTriangle {
             positions: [a, c, b],
             normals: None,
+            uvs: None,
             material: 0,
         })
         .collect()
@@ -99,6 +102,7 @@ pub fn furnace_of(triangles: Vec<InputTriangle>, rho: f32, le: f32) -> SceneInpu
         triangles,
         materials: vec![Material::diffuse(Vec3::splat(rho), Vec3::splat(le))],
         environment: None,
+        textures: Vec::new(),
     }
 }
 
