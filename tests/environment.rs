@@ -81,48 +81,38 @@ fn map_sampling_matches_its_density_and_the_density_integrates_to_one() {
     );
     assert!(p > 1e-3, "p = {p}");
 
-    // ∫ pdf dω over the sphere, by the midpoint rule in (θ, φ) with dω = sin θ dθ dφ.
-    let (nt, np) = (800, 1600);
-    let mut integral = 0.0;
-    for i in 0..nt {
-        let theta = (i as f64 + 0.5) / nt as f64 * PI;
-        for j in 0..np {
-            let phi = (j as f64 + 0.5) / np as f64 * 2.0 * PI;
-            let d = Vec3::new(
-                (theta.sin() * phi.cos()) as f32,
-                theta.cos() as f32,
-                (theta.sin() * phi.sin()) as f32,
-            );
-            integral +=
-                f64::from(env.pdf(d)) * theta.sin() * (PI / nt as f64) * (2.0 * PI / np as f64);
-        }
-    }
+    // ∫ pdf dω over the sphere.
+    let integral = sphere_quadrature(PI, 800, |d| f64::from(env.pdf(d)));
     eprintln!("environment map: ∫pdf dω = {integral:.5}");
     assert!((integral - 1.0).abs() < 2e-3, "∫pdf dω = {integral}");
 }
 
-/// E = ∫ over the upper hemisphere of L(ω) cos θ dω, by the midpoint rule (fine enough
-/// that each texel holds thousands of cells).
-fn irradiance_from_above(env: &Environment) -> f64 {
-    let (nt, np) = (1600, 3200);
-    let mut e = 0.0;
-    for i in 0..nt {
-        let theta = (i as f64 + 0.5) / nt as f64 * PI / 2.0;
-        for j in 0..np {
-            let phi = (j as f64 + 0.5) / np as f64 * 2.0 * PI;
+/// ∫ f(ω) dω over directions with θ (from +y) in [0, theta_max], by the midpoint rule on
+/// `n` × 2n cells in (θ, φ), dω = sin θ dθ dφ.
+fn sphere_quadrature(theta_max: f64, n: usize, f: impl Fn(Vec3) -> f64) -> f64 {
+    let (dt, dp) = (theta_max / n as f64, 2.0 * PI / (2 * n) as f64);
+    let mut sum = 0.0;
+    for i in 0..n {
+        let theta = (i as f64 + 0.5) * dt;
+        for j in 0..2 * n {
+            let phi = (j as f64 + 0.5) * dp;
             let d = Vec3::new(
                 (theta.sin() * phi.cos()) as f32,
                 theta.cos() as f32,
                 (theta.sin() * phi.sin()) as f32,
             );
-            e += f64::from(env.eval(d).x)
-                * theta.cos()
-                * theta.sin()
-                * (PI / 2.0 / nt as f64)
-                * (2.0 * PI / np as f64);
+            sum += f(d) * theta.sin() * dt * dp;
         }
     }
-    e
+    sum
+}
+
+/// E = ∫ over the upper hemisphere of L(ω) cos θ dω (fine enough that each texel holds
+/// thousands of cells).
+fn irradiance_from_above(env: &Environment) -> f64 {
+    sphere_quadrature(PI / 2.0, 1600, |d| {
+        f64::from(env.eval(d).x) * f64::from(d.y)
+    })
 }
 
 #[test]

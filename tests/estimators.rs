@@ -3,29 +3,13 @@
 
 mod common;
 
-use common::{block_means, scene_path};
-use wavepath::pipeline::render;
-use wavepath::render::{Overrides, prepare};
+use common::{block_means, render_scene};
 use wavepath_stages::estimator::EstimatorKind;
 
 #[test]
 fn cornell_box_lecture_and_cosine_agree_within_combined_standard_error() {
-    let film_of = |estimator, seed| {
-        let overrides = Overrides {
-            spp: Some(512),
-            seed: Some(seed),
-            width: Some(32),
-            height: Some(32),
-            threads: Some(2),
-            estimator: Some(estimator),
-            ..Default::default()
-        };
-        let prepared = prepare(&scene_path("cornell-box/scene.toml"), &overrides, |_| {})
-            .expect("scene loads");
-        render(&prepared.world, &prepared.settings, |_| {})
-            .expect("renders")
-            .film
-    };
+    let film_of =
+        |estimator, seed| render_scene("cornell-box/scene.toml", estimator, seed, 512, (32, 32));
     let lecture = block_means(&film_of(EstimatorKind::Lecture, 1), 8);
     let cosine = block_means(&film_of(EstimatorKind::Cosine, 2), 8);
     // 16 blocks × 3 channels = 48 comparisons at 4σ: under agreement the chance that any
@@ -87,24 +71,13 @@ fn assert_blocks_agree(a: &wavepath::film::Film, b: &wavepath::film::Film, label
 #[test]
 fn glossy_cornell_box_mis_nee_only_and_bsdf_only_agree() {
     let film_of = |estimator, seed| {
-        let overrides = Overrides {
-            spp: Some(1024),
-            seed: Some(seed),
-            width: Some(32),
-            height: Some(32),
-            threads: Some(2),
-            estimator: Some(estimator),
-            ..Default::default()
-        };
-        let prepared = prepare(
-            &scene_path("cornell-box-glossy/scene.toml"),
-            &overrides,
-            |_| {},
+        render_scene(
+            "cornell-box-glossy/scene.toml",
+            estimator,
+            seed,
+            1024,
+            (32, 32),
         )
-        .expect("scene loads");
-        render(&prepared.world, &prepared.settings, |_| {})
-            .expect("renders")
-            .film
     };
     let mis = film_of(EstimatorKind::Mis, 1);
     let nee = film_of(EstimatorKind::Cosine, 2);

@@ -175,3 +175,28 @@ pub fn row_major_sums(film: &Film) -> Vec<([f64; 3], [f64; 3], u32)> {
     film.for_each_pixel(|x, y, s, s2, n| out[(y * film.width + x) as usize] = (s, s2, n));
     out
 }
+
+/// Renders `relative` (under `scenes/`) at `width` × `height`, `spp`, with `estimator` and
+/// `seed`, on 2 threads; returns the film.
+pub fn render_scene(
+    relative: &str,
+    estimator: wavepath_stages::estimator::EstimatorKind,
+    seed: u64,
+    spp: u32,
+    (width, height): (u32, u32),
+) -> Film {
+    let overrides = wavepath::render::Overrides {
+        spp: Some(spp),
+        seed: Some(seed),
+        width: Some(width),
+        height: Some(height),
+        threads: Some(2),
+        estimator: Some(estimator),
+        ..Default::default()
+    };
+    let prepared =
+        wavepath::render::prepare(&scene_path(relative), &overrides, |_| {}).expect("scene loads");
+    render(&prepared.world, &prepared.settings, |_| {})
+        .expect("renders")
+        .film
+}
