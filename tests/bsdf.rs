@@ -148,6 +148,16 @@ fn non_delta() -> Vec<(String, Bsdf)> {
             },
         ));
     }
+    for alpha in [0.05, 0.4] {
+        v.push((
+            format!("plastic α={alpha}"),
+            Bsdf::Plastic {
+                diffuse: Vec3::new(0.6, 0.3, 0.1),
+                specular: Vec3::splat(0.04),
+                alpha,
+            },
+        ));
+    }
     v
 }
 
@@ -201,6 +211,30 @@ fn white_furnace_albedo_is_at_most_one_and_exactly_one_when_lossless() {
                 Bsdf::Conductor {
                     reflectance: Vec3::ONE,
                     alpha: 0.8,
+                },
+            ),
+            (
+                "plastic Kd=1 Ks=0.04 α=0.2",
+                Bsdf::Plastic {
+                    diffuse: Vec3::ONE,
+                    specular: Vec3::splat(0.04),
+                    alpha: 0.2,
+                },
+            ),
+            (
+                "plastic Kd=0.5 Ks=0.5 α=0.1",
+                Bsdf::Plastic {
+                    diffuse: Vec3::splat(0.5),
+                    specular: Vec3::splat(0.5),
+                    alpha: 0.1,
+                },
+            ),
+            (
+                "plastic Kd=1 Ks=1 α=0.6",
+                Bsdf::Plastic {
+                    diffuse: Vec3::ONE,
+                    specular: Vec3::ONE,
+                    alpha: 0.6,
                 },
             ),
         ] {

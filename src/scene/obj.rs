@@ -82,7 +82,10 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
         let Some(name) = &source.diffuse_texture else {
             continue;
         };
-        if !matches!(material.bsdf, Bsdf::Lambertian { .. }) {
+        if !matches!(
+            material.bsdf,
+            Bsdf::Lambertian { .. } | Bsdf::Plastic { .. }
+        ) {
             continue;
         }
         let texture_path = dir.join(name);
@@ -175,11 +178,11 @@ pub const DEFAULT_IOR: f32 = 1.5;
 /// - `illum 3` or `5`: a perfect mirror of reflectance `Ks` (white when `Ks` is absent);
 /// - `illum 4`, `6` or `7`: a smooth dielectric of index `Ni` (1.5 when absent), transmission
 ///   tint `Tf` (white when absent);
-/// - otherwise, `Ks` > 0 with a roughness `Pr`, or with `Ns` and no `Kd`: a GGX conductor of
-///   normal-incidence reflectance `Ks` and α = `Pr`² (the usual remapping of perceptual
-///   roughness), or α = √(2 / (`Ns` + 2)) from a Phong exponent (Walter et al. 2007); α below
-///   [`MIN_ALPHA`] is a mirror;
-/// - otherwise: Lambertian of reflectance `Kd` (any `Ks` is ignored).
+/// - otherwise, `Ks` > 0 with a roughness, α = `Pr`² (the usual remapping of perceptual
+///   roughness) or α = √(2 / (`Ns` + 2)) from a Phong exponent (Walter et al. 2007): with no
+///   (or a black) `Kd`, a GGX conductor of normal-incidence reflectance `Ks` (a mirror for α
+///   below [`MIN_ALPHA`]); with a `Kd`, rough plastic (diffuse `Kd` under a GGX coat of `Ks`);
+/// - otherwise: Lambertian of reflectance `Kd` (a `Ks` without `Ns` or `Pr` is ignored).
 ///
 /// `Ke` > 0 makes any of them an emitter as well.
 pub fn material_from_mtl(m: &tobj::Material) -> Material {
@@ -210,22 +213,22 @@ pub fn material_from_mtl(m: &tobj::Material) -> Material {
             transmission: tint,
         },
         _ => {
-            let glossy_alpha = if ks.max_element() <= 0.0 {
-                None
-            } else if let Some(r) = roughness {
-                Some(r * r)
-            } else if kd.is_none_or(|kd| kd.max_element() <= 0.0) {
-                m.shininess.map(|ns| (2.0 / (ns.max(0.0) + 2.0)).sqrt())
-            } else {
-                None
-            };
-            match glossy_alpha {
-                Some(alpha) if alpha < MIN_ALPHA => Bsdf::Mirror { reflectance: ks },
-                Some(alpha) => Bsdf::Conductor {
+            let diffuse = kd.filter(|kd| kd.max_element() > 0.0);
+            let alpha = roughness
+                .map(|r| r * r)
+                .or_else(|| m.shininess.map(|ns| (2.0 / (ns.max(0.0) + 2.0)).sqrt()));
+            match (ks.max_element() > 0.0, alpha, diffuse) {
+                (true, Some(alpha), None) if alpha < MIN_ALPHA => Bsdf::Mirror { reflectance: ks },
+                (true, Some(alpha), None) => Bsdf::Conductor {
                     reflectance: ks,
                     alpha,
                 },
-                None => Bsdf::Lambertian {
+                (true, Some(alpha), Some(diffuse)) => Bsdf::Plastic {
+                    diffuse,
+                    specular: ks,
+                    alpha: alpha.max(MIN_ALPHA),
+                },
+                _ => Bsdf::Lambertian {
                     reflectance: kd.unwrap_or(Vec3::splat(DEFAULT_REFLECTANCE)),
                 },
             }
@@ -293,4 +296,70 @@ fn lookup(values: &[Vec3], indices: &[u32]) -> Option<[Vec3; 3]> {
 fn triangle_area_twice(v: [Vec3; 3]) -> f32 {
     let a = (v[1] - v[0]).cross(v[2] - v[0]).length();
     if a.is_finite() { a } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mtl(f: impl FnOnce(&mut tobj::Material)) -> Bsdf {
+        let mut m = tobj::Material::default();
+        f(&mut m);
+        material_from_mtl(&m).bsdf
+    }
+
+    #[test]
+    fn mtl_statements_map_to_the_documented_bsdfs() {
+        let grey = [0.5, 0.5, 0.5];
+        assert_eq!(
+            mtl(|m| m.diffuse = Some(grey)),
+            Bsdf::Lambertian {
+                reflectance: Vec3::splat(0.5)
+            }
+        );
+        assert!(
+            matches!(mtl(|m| m.illumination_model = Some(3)), Bsdf::Mirror { reflectance } if reflectance == Vec3::ONE)
+        );
+        let glass = mtl(|m| {
+            m.illumination_model = Some(7);
+            m.optical_density = Some(1.33);
+        });
+        assert_eq!(
+            glass,
+            Bsdf::Dielectric {
+                ior: 1.33,
+                transmission: Vec3::ONE
+            }
+        );
+        let pr = mtl(|m| {
+            m.specular = Some(grey);
+            m.unknown_param.insert("Pr".into(), "0.5".into());
+        });
+        assert_eq!(
+            pr,
+            Bsdf::Conductor {
+                reflectance: Vec3::splat(0.5),
+                alpha: 0.25
+            }
+        );
+        let ns = mtl(|m| {
+            m.specular = Some(grey);
+            m.shininess = Some(98.0);
+        });
+        assert!(
+            matches!(ns, Bsdf::Conductor { alpha, .. } if (alpha - (2.0f32 / 100.0).sqrt()).abs() < 1e-6)
+        );
+        let plastic = mtl(|m| {
+            m.diffuse = Some(grey);
+            m.specular = Some([0.04; 3]);
+            m.shininess = Some(48.0);
+        });
+        assert!(matches!(plastic, Bsdf::Plastic { .. }));
+        // A Ks without any roughness statement stays Lambertian.
+        let plain = mtl(|m| {
+            m.diffuse = Some(grey);
+            m.specular = Some(grey);
+        });
+        assert!(matches!(plain, Bsdf::Lambertian { .. }));
+    }
 }

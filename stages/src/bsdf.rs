@@ -37,6 +37,18 @@ pub enum Bsdf {
         /// Tint applied to transmitted light.
         transmission: Vec3,
     },
+    /// Rough plastic, two-sided: a GGX specular lobe with Schlick Fresnel (F0 = `specular`)
+    /// over Ashikhmin and Shirley's diffuse term (2000), which is reciprocal and scaled by
+    /// (1 − F0) and by the Fresnel transmission at both directions so that the two lobes
+    /// together do not reflect more than arrives.
+    Plastic {
+        /// Diffuse reflectance (the MTL's `Kd`).
+        diffuse: Vec3,
+        /// Specular reflectance at normal incidence (the MTL's `Ks`).
+        specular: Vec3,
+        /// GGX roughness of the specular lobe.
+        alpha: f32,
+    },
     /// A rough conductor: GGX microfacets with Schlick Fresnel, two-sided.
     Conductor {
         /// Reflectance at normal incidence (F0).
@@ -97,6 +109,22 @@ impl Bsdf {
                 let f = ggx_d(m, alpha) * ggx_g2(wo, wi, alpha) / (4.0 * wo.z * wi.z);
                 fresnel_schlick(reflectance, wi.dot(m)) * (f * wi.z)
             }
+            Bsdf::Plastic {
+                diffuse,
+                specular,
+                alpha,
+            } => {
+                if wo.z * wi.z <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
+                let glossy = Bsdf::Conductor {
+                    reflectance: specular,
+                    alpha,
+                }
+                .eval(wo, wi);
+                glossy + ashikhmin_shirley_diffuse(diffuse, specular, wo.z, wi.z) * wi.z
+            }
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
         }
     }
@@ -118,6 +146,22 @@ impl Bsdf {
                 }
                 let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
                 visible_normal_reflection_pdf(wo, (wo + wi).normalize(), alpha)
+            }
+            Bsdf::Plastic {
+                diffuse,
+                specular,
+                alpha,
+            } => {
+                if wo.z * wi.z <= 0.0 {
+                    return 0.0;
+                }
+                let p = plastic_specular_probability(diffuse, specular);
+                p * Bsdf::Conductor {
+                    reflectance: specular,
+                    alpha,
+                }
+                .pdf(wo, wi)
+                    + (1.0 - p) * cosine_hemisphere_pdf(wi.z.abs())
             }
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
         }
@@ -151,6 +195,35 @@ impl Bsdf {
             Bsdf::Dielectric { ior, transmission } => {
                 sample_dielectric(wo, ior, transmission, u_lobe)
             }
+            Bsdf::Plastic {
+                diffuse,
+                specular,
+                alpha,
+            } => {
+                // One lobe sampled, the density of both: the weight is f·cos / (mixture pdf).
+                let p = plastic_specular_probability(diffuse, specular);
+                let wi = if u_lobe < p {
+                    Bsdf::Conductor {
+                        reflectance: specular,
+                        alpha,
+                    }
+                    .sample(wo, u, 0.0)?
+                    .wi
+                } else {
+                    let mut wi = cosine_hemisphere(u);
+                    if wo.z < 0.0 {
+                        wi.z = -wi.z;
+                    }
+                    wi
+                };
+                let pdf = self.pdf(wo, wi);
+                (pdf > 0.0).then(|| BsdfSample {
+                    wi,
+                    weight: self.eval(wo, wi) / pdf,
+                    pdf,
+                    delta: false,
+                })
+            }
             Bsdf::Conductor { reflectance, alpha } => {
                 let flip = if wo.z < 0.0 { -1.0 } else { 1.0 };
                 let wo_up = wo * flip;
@@ -172,6 +245,27 @@ impl Bsdf {
             }
         }
     }
+}
+
+/// The probability that [`Bsdf::Plastic`] samples its specular lobe: in proportion to the
+/// lobes' reflectances, kept within [0.1, 0.9] so that neither lobe is starved.
+#[inline(always)]
+fn plastic_specular_probability(diffuse: Vec3, specular: Vec3) -> f32 {
+    let (d, s) = (diffuse.max_element(), specular.max_element());
+    if d + s <= 0.0 {
+        0.5
+    } else {
+        (s / (d + s)).clamp(0.1, 0.9)
+    }
+}
+
+/// Ashikhmin and Shirley's diffuse BRDF ("An Anisotropic Phong BRDF Model", 2000, eq. 5):
+/// 28/(23π) · Rd · (1 − Rs) · (1 − (1 − cos θo / 2)⁵) · (1 − (1 − cos θi / 2)⁵). Symmetric in
+/// the two directions, and it gives up the energy the specular lobe takes.
+#[inline(always)]
+fn ashikhmin_shirley_diffuse(diffuse: Vec3, specular: Vec3, cos_o: f32, cos_i: f32) -> Vec3 {
+    let k = |c: f32| 1.0 - (1.0 - 0.5 * c.abs()).powi(5);
+    diffuse * (Vec3::ONE - specular) * (28.0 / (23.0 * std::f32::consts::PI) * k(cos_o) * k(cos_i))
 }
 
 /// Reflection or refraction at a smooth dielectric, chosen with the Fresnel probability.

@@ -144,16 +144,29 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool, const TEX: bool
         let surface = world.surfaces[triangle as usize];
         let material = world.materials[surface.material as usize];
         let hit = hit_point(world.vertices(triangle), paths.origin[i], ray_direction);
-        let bsdf = match (TEX, material.texture, material.bsdf, &world.texcoords) {
-            (true, Some(texture), Bsdf::Lambertian { reflectance }, Some(uvs)) => {
+        let bsdf = match (TEX, material.texture, &world.texcoords) {
+            (true, Some(texture), Some(uvs)) => {
                 let [a, b, c] = uvs[triangle as usize];
                 let uv = hit.barycentric.x * a + hit.barycentric.y * b + hit.barycentric.z * c;
                 texture_lookups += 1;
-                Bsdf::Lambertian {
-                    reflectance: reflectance * world.textures[texture as usize].bilinear(uv),
+                let texel = world.textures[texture as usize].bilinear(uv);
+                match material.bsdf {
+                    Bsdf::Lambertian { reflectance } => Bsdf::Lambertian {
+                        reflectance: reflectance * texel,
+                    },
+                    Bsdf::Plastic {
+                        diffuse,
+                        specular,
+                        alpha,
+                    } => Bsdf::Plastic {
+                        diffuse: diffuse * texel,
+                        specular,
+                        alpha,
+                    },
+                    other => other,
                 }
             }
-            (_, _, bsdf, _) => bsdf,
+            _ => material.bsdf,
         };
         let p = hit.position;
 
