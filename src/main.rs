@@ -245,6 +245,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
         "rays_per_second": output.rays() as f64 / output.seconds,
         "missed_rays": output.profile.missed_rays,
         "texture_lookups": output.profile.texture_lookups,
+        "dielectric_events": output.profile.dielectric_events,
         "nan_or_inf_dropped": output.film.dropped(),
     });
     if let Some(reference) = &reference {

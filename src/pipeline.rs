@@ -248,6 +248,7 @@ fn trace_batch<E: Estimator>(
         profile.record(Stage::Shade, t, n, shaded.shadow_rays);
         profile.missed_rays += shaded.missed as u64;
         profile.texture_lookups += shaded.texture_lookups as u64;
+        profile.dielectric_events += shaded.dielectric_events as u64;
 
         if world.environment.is_some() {
             let t = Instant::now();

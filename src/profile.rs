@@ -99,6 +99,8 @@ pub struct Profile {
     pub missed_rays: u64,
     /// Texture lookups made by the shade stage.
     pub texture_lookups: u64,
+    /// Scattering events at dielectric (glass) surfaces.
+    pub dielectric_events: u64,
 }
 
 impl Profile {
@@ -122,6 +124,7 @@ impl Profile {
         }
         self.missed_rays += other.missed_rays;
         self.texture_lookups += other.texture_lookups;
+        self.dielectric_events += other.dielectric_events;
     }
 
     /// The stage's record.

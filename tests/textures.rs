@@ -113,10 +113,13 @@ fn missing_texture_warns_and_renders_untextured() {
     );
 }
 
-/// The Cornell box has no textures: no texture coordinates are kept and the shade kernel
-/// that runs has the lookup compiled out, which the counter confirms.
+/// The Cornell box has no textures, environment or glass: no texture coordinates are kept
+/// and the shade kernel that runs has the lookup compiled out (the counter confirms it), the
+/// escape stage does not run, and no path scatters at a dielectric. (The dielectric branch
+/// is still a match arm in the BSDF, not compiled out: that is the performance issue's
+/// specialisation.)
 #[test]
-fn a_scene_without_textures_makes_no_texture_lookups() {
+fn a_scene_without_textures_environment_or_glass_runs_none_of_them() {
     let overrides = Overrides {
         spp: Some(4),
         width: Some(32),

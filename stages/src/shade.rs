@@ -45,6 +45,8 @@ pub struct ShadeCounts {
     pub shadow_rays: usize,
     /// Texture lookups made (0 in a scene without textures: the lookup is compiled out).
     pub texture_lookups: usize,
+    /// Scattering events at a dielectric (glass) surface.
+    pub dielectric_events: usize,
 }
 
 /// Shades vertex `bounce` (0 = the camera ray's hit) of every path: emission, one NEE
@@ -123,6 +125,7 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool, const TEX: bool
     escaped.clear();
     let mut missed = 0;
     let mut texture_lookups = 0;
+    let mut dielectric_events = 0;
     let environment_selection = world.environment_selection;
     let lights = &world.lights;
     let d = |which| dim::at_bounce(bounce, which);
@@ -285,6 +288,9 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool, const TEX: bool
             uniform(key, d(dim::DIRECTION_U)),
             uniform(key, d(dim::DIRECTION_V)),
         );
+        if matches!(bsdf, Bsdf::Dielectric { .. }) {
+            dielectric_events += 1;
+        }
         let sample = if E::UNIFORM_HEMISPHERE && !bsdf.is_delta() {
             let mut wi = uniform_hemisphere(u);
             if wo.z < 0.0 {
@@ -324,5 +330,6 @@ fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool, const TEX: bool
         missed,
         shadow_rays: shadows.len(),
         texture_lookups,
+        dielectric_events,
     }
 }
