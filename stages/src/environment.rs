@@ -164,26 +164,6 @@ impl Environment {
             }
         }
     }
-
-    /// A rough measure of the power the environment sends into the scene (its average
-    /// luminance), used to share light samples between it and the area lights.
-    pub fn average_luminance(&self) -> f32 {
-        match self {
-            Environment::Constant(radiance) => luminance(*radiance),
-            Environment::Map(map) => {
-                let sum: f32 = map
-                    .texels
-                    .iter()
-                    .enumerate()
-                    .map(|(i, t)| {
-                        luminance(*t)
-                            * (PI * ((i / map.width) as f32 + 0.5) / map.height as f32).sin()
-                    })
-                    .sum();
-                sum / map.texels.len() as f32 * PI / 2.0
-            }
-        }
-    }
 }
 
 #[cfg(test)]
