@@ -6,6 +6,7 @@
 #![warn(missing_docs)]
 
 pub mod compare;
+pub mod features;
 pub mod film;
 pub mod image;
 pub mod pipeline;

@@ -112,9 +112,14 @@ struct RenderArgs {
     /// BVH layout traversed by intersect and occlude.
     #[arg(long, value_enum, default_value_t = BvhArg::Wide)]
     bvh: BvhArg,
-    /// Print the per-stage profile table after the render (on stderr).
+    /// Print the per-stage profile table after the render (on stderr), with what the scene's
+    /// pipeline left out and why.
     #[arg(long)]
     profile: bool,
+    /// Write the per-stage profile as JSON: stages (calls, items in/out, seconds, bytes),
+    /// what was left out and why, and totals.
+    #[arg(long, value_name = "FILE.json")]
+    stats: Option<PathBuf>,
     /// Also compare the result with this reference EXR and print the error.
     #[arg(long)]
     reference: Option<PathBuf>,
@@ -223,8 +228,23 @@ fn render_command(args: RenderArgs) -> Result<()> {
     image.write_exr(&out)?;
     let png = out.with_extension("png");
     image.write_png(&png)?;
+    let left_out = wavepath::features::left_out(&prepared.world);
     if args.profile {
         eprint!("{}", output.profile.table(output.seconds, settings.threads));
+        for l in &left_out {
+            eprintln!("  left out: {}: {}", l.stage, l.reason);
+        }
+    }
+    if let Some(path) = &args.stats {
+        let stats = output.profile.stats_json(
+            output.seconds,
+            prepared.load_seconds,
+            settings.threads,
+            output.paths,
+            &left_out,
+        );
+        let text = serde_json::to_string_pretty(&stats).context("stats JSON")?;
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
     }
 
     let mut summary = serde_json::json!({

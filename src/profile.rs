@@ -5,6 +5,7 @@
 //! therefore summed over workers (CPU-seconds of stage work); the table divides them by
 //! the thread count to set them beside the render's wall time.
 
+use crate::features::LeftOut;
 use serde::Serialize;
 use std::time::Instant;
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
@@ -142,6 +143,50 @@ impl Profile {
         self.get(Stage::Occlude).items_in
     }
 
+    /// The `--stats` JSON: per-stage calls, items, seconds (worker seconds divided by
+    /// `threads`) and bytes of queue data moved, what was left out, and totals.
+    pub fn stats_json(
+        &self,
+        render_seconds: f64,
+        load_seconds: f64,
+        threads: usize,
+        paths: u64,
+        left_out: &[LeftOut],
+    ) -> serde_json::Value {
+        let stages: Vec<serde_json::Value> = Stage::ALL
+            .iter()
+            .filter(|stage| self.get(**stage).calls > 0)
+            .map(|&stage| {
+                let s = self.get(stage);
+                serde_json::json!({
+                    "name": stage.name(),
+                    "calls": s.calls,
+                    "items_in": s.items_in,
+                    "items_out": s.items_out,
+                    "seconds": s.nanos as f64 * 1e-9 / threads.max(1) as f64,
+                    "bytes": s.items_in * stage.bytes_per_item() as u64,
+                })
+            })
+            .collect();
+        let rays = self.closest_rays() + self.shadow_rays();
+        serde_json::json!({
+            "seconds": render_seconds,
+            "load_seconds": load_seconds,
+            "threads": threads,
+            "stages": stages,
+            "left_out": left_out,
+            "paths": paths,
+            "rays": rays,
+            "closest_rays": self.closest_rays(),
+            "shadow_rays": self.shadow_rays(),
+            "missed_rays": self.missed_rays,
+            "texture_lookups": self.texture_lookups,
+            "dielectric_events": self.dielectric_events,
+            "mpaths_per_second": paths as f64 / render_seconds.max(1e-12) * 1e-6,
+            "mrays_per_second": rays as f64 / render_seconds.max(1e-12) * 1e-6,
+        })
+    }
+
     /// The `--profile` table; stage seconds are worker-seconds divided by `threads`.
     pub fn table(&self, render_seconds: f64, threads: usize) -> String {
         let mut out = format!(
@@ -149,11 +194,10 @@ impl Profile {
             "stage", "calls", "items in", "items out", "seconds", "%", "Mitems/s", "B/item"
         );
         let mut covered = 0.0;
-        let mut left_out = Vec::new();
         for stage in Stage::ALL {
             let s = self.get(stage);
             if s.calls == 0 {
-                left_out.push(stage.name());
+                // Not run for this scene: `features::left_out` says why.
                 continue;
             }
             let seconds = s.nanos as f64 * 1e-9 / threads.max(1) as f64;
@@ -179,12 +223,6 @@ impl Profile {
             covered,
             100.0 * covered / render_seconds.max(1e-12)
         );
-        if !left_out.is_empty() {
-            out += &format!(
-                "left out (the scene does not need them): {}\n",
-                left_out.join(", ")
-            );
-        }
         out
     }
 }

@@ -14,23 +14,32 @@ fn wavepath(args: &[&str], cwd: &std::path::Path) -> std::process::Output {
         .expect("runs")
 }
 
+/// `wavepath render` of the Cornell box at a small size, with `extra` flags, in `cwd`.
+fn render_cornell(
+    cwd: &std::path::Path,
+    spp: &str,
+    (w, h): (&str, &str),
+    extra: &[&str],
+) -> std::process::Output {
+    let scene = scene_path("cornell-box/scene.toml");
+    let mut args = vec![
+        "render",
+        scene.to_str().expect("utf-8"),
+        "--spp",
+        spp,
+        "--width",
+        w,
+        "--height",
+        h,
+    ];
+    args.extend_from_slice(extra);
+    wavepath(&args, cwd)
+}
+
 #[test]
 fn render_writes_exr_png_and_a_json_summary_named_after_the_scene_folder() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let scene = scene_path("cornell-box/scene.toml");
-    let o = wavepath(
-        &[
-            "render",
-            scene.to_str().expect("utf-8"),
-            "--spp",
-            "2",
-            "--width",
-            "32",
-            "--height",
-            "24",
-        ],
-        dir.path(),
-    );
+    let o = render_cornell(dir.path(), "2", ("32", "24"), &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(dir.path().join("cornell-box.exr").is_file());
     assert!(dir.path().join("cornell-box.png").is_file());
@@ -124,4 +133,52 @@ fn help_explains_every_render_flag() {
     ] {
         assert!(help.contains(flag), "--help lacks {flag}");
     }
+}
+
+#[test]
+fn stats_json_lists_stages_and_what_the_scene_left_out() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let o = render_cornell(dir.path(), "2", ("16", "16"), &["--stats", "s.json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).expect("written"))
+            .expect("JSON");
+    let names: Vec<&str> = stats["stages"]
+        .as_array()
+        .expect("stages")
+        .iter()
+        .filter_map(|s| s["name"].as_str())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "generate",
+            "intersect",
+            "shade",
+            "occlude",
+            "compact",
+            "accumulate"
+        ]
+    );
+    for s in stats["stages"].as_array().expect("stages") {
+        for key in ["calls", "items_in", "items_out", "seconds", "bytes"] {
+            assert!(s.get(key).is_some(), "stage lacks {key}");
+        }
+    }
+    assert_eq!(
+        stats["stages"][0]["items_in"],
+        16 * 16 * 2,
+        "generate takes one item per path"
+    );
+    let left: Vec<&str> = stats["left_out"]
+        .as_array()
+        .expect("left_out")
+        .iter()
+        .filter_map(|l| l["stage"].as_str())
+        .collect();
+    assert!(
+        left.contains(&"escape") && left.contains(&"shade: texture lookups"),
+        "{left:?}"
+    );
+    assert_eq!(stats["paths"], 16 * 16 * 2);
 }
