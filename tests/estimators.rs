@@ -10,26 +10,11 @@ use wavepath_stages::estimator::EstimatorKind;
 fn cornell_box_lecture_and_cosine_agree_within_combined_standard_error() {
     let film_of =
         |estimator, seed| render_scene("cornell-box/scene.toml", estimator, seed, 512, (32, 32));
-    let lecture = block_means(&film_of(EstimatorKind::Lecture, 1), 8);
-    let cosine = block_means(&film_of(EstimatorKind::Cosine, 2), 8);
     // 16 blocks × 3 channels = 48 comparisons at 4σ: under agreement the chance that any
     // one exceeds it is about 48 × 6.3e-5 = 0.3 %.
-    let mut worst = 0.0f64;
-    for (block, ((ma, sa), (mb, sb))) in lecture.iter().zip(&cosine).enumerate() {
-        for c in 0..3 {
-            let se = (sa[c] * sa[c] + sb[c] * sb[c]).sqrt();
-            assert!(se > 0.0);
-            let z = (ma[c] - mb[c]) / se;
-            worst = worst.max(z.abs());
-            assert!(
-                z.abs() < 4.0,
-                "block {block} channel {c}: lecture {} vs cosine {} (se {se}, z {z:.2})",
-                ma[c],
-                mb[c]
-            );
-        }
-    }
-    eprintln!("largest |z| over 48 block-channel comparisons: {worst:.2}");
+    let lecture = film_of(EstimatorKind::Lecture, 1);
+    let cosine = film_of(EstimatorKind::Cosine, 2);
+    assert_blocks_agree(&lecture, &cosine, "cornell-box: lecture vs cosine");
 }
 
 /// Block means (8×8 pixels) of two films compared per channel at 4σ; returns the largest |z|.

@@ -117,13 +117,9 @@ impl Bsdf {
                 if wo.z * wi.z <= 0.0 {
                     return Vec3::ZERO;
                 }
-                let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
-                let glossy = Bsdf::Conductor {
-                    reflectance: specular,
-                    alpha,
-                }
-                .eval(wo, wi);
-                glossy + ashikhmin_shirley_diffuse(diffuse, specular, wo.z, wi.z) * wi.z
+                // The coat handles the two-sided flip itself; the diffuse term uses |cos|.
+                coat(specular, alpha).eval(wo, wi)
+                    + ashikhmin_shirley_diffuse(diffuse, specular, wo.z, wi.z) * wi.z.abs()
             }
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
         }
@@ -156,11 +152,7 @@ impl Bsdf {
                     return 0.0;
                 }
                 let p = plastic_specular_probability(diffuse, specular);
-                p * Bsdf::Conductor {
-                    reflectance: specular,
-                    alpha,
-                }
-                .pdf(wo, wi)
+                p * coat(specular, alpha).pdf(wo, wi)
                     + (1.0 - p) * cosine_hemisphere_pdf(wi.z.abs())
             }
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
@@ -203,12 +195,7 @@ impl Bsdf {
                 // One lobe sampled, the density of both: the weight is f·cos / (mixture pdf).
                 let p = plastic_specular_probability(diffuse, specular);
                 let wi = if u_lobe < p {
-                    Bsdf::Conductor {
-                        reflectance: specular,
-                        alpha,
-                    }
-                    .sample(wo, u, 0.0)?
-                    .wi
+                    coat(specular, alpha).sample(wo, u, 0.0)?.wi
                 } else {
                     let mut wi = cosine_hemisphere(u);
                     if wo.z < 0.0 {
@@ -244,6 +231,16 @@ impl Bsdf {
                 })
             }
         }
+    }
+}
+
+/// The specular coat of [`Bsdf::Plastic`]: a GGX lobe of normal-incidence reflectance
+/// `specular`.
+#[inline(always)]
+fn coat(specular: Vec3, alpha: f32) -> Bsdf {
+    Bsdf::Conductor {
+        reflectance: specular,
+        alpha,
     }
 }
 
