@@ -1,8 +1,10 @@
 //! What a scene's pipeline leaves out, and why: the stages that do not run and the kernel
-//! branches compiled out for the features the scene lacks. Only what is really left out is
-//! listed (a branch that still runs, only skipped per ray, is not).
+//! code compiled out for the features the scene lacks ([`wavepath_stages::features`]).
+//! Each entry says how it is left out: not run, compiled out, or skipped by one test.
 
 use serde::Serialize;
+use wavepath_stages::bsdf::kinds;
+use wavepath_stages::features::SceneFeatures;
 use wavepath_stages::world::World;
 
 /// A stage or kernel feature the scene's pipeline does without.
@@ -14,30 +16,54 @@ pub struct LeftOut {
     pub reason: &'static str,
 }
 
-/// Everything `world`'s pipeline leaves out.
-pub fn left_out(world: &World) -> Vec<LeftOut> {
+/// Everything `world`'s pipeline leaves out; with `specialize` false (the general kernels)
+/// only the stages that do not run.
+pub fn left_out(world: &World, specialize: bool) -> Vec<LeftOut> {
+    let scene = SceneFeatures::of(world);
     let mut out = Vec::new();
-    if world.environment.is_none() {
-        out.push(LeftOut {
-            stage: "escape",
-            reason: "no environment light: rays that leave the scene just end",
-        });
-        out.push(LeftOut {
-            stage: "shade: environment light samples",
-            reason: "no environment light (branch compiled out)",
-        });
+    let mut push = |stage, reason| out.push(LeftOut { stage, reason });
+    if !scene.environment {
+        push(
+            "escape",
+            "no environment light: rays that leave the scene just end",
+        );
     }
-    if world.texcoords.is_none() {
-        out.push(LeftOut {
-            stage: "shade: texture lookups",
-            reason: "no textured material (branch compiled out, no texture coordinates kept)",
-        });
+    if world.lights.len() <= 1 {
+        push(
+            "shade: light-selection CDF walk",
+            "at most one emitting triangle (skipped by one test per light sample)",
+        );
     }
-    if world.shading_normals.is_none() {
-        out.push(LeftOut {
-            stage: "shade: smooth shading",
-            reason: "no vertex normals (branch compiled out)",
-        });
+    if !specialize {
+        return out;
+    }
+    if !scene.environment {
+        push(
+            "shade: environment light samples",
+            "no environment light (compiled out)",
+        );
+    }
+    if !scene.textures {
+        push(
+            "shade: texture lookups",
+            "no textured material (compiled out)",
+        );
+    }
+    if !scene.smooth {
+        push("shade: smooth shading", "no vertex normals (compiled out)");
+    }
+    let mask = scene.kind_mask();
+    if !kinds::has(mask, kinds::DIELECTRIC) {
+        push(
+            "shade: dielectric (glass) scattering",
+            "no glass material (compiled out)",
+        );
+    }
+    if mask == kinds::LAMBERTIAN {
+        push(
+            "shade: mirror, conductor and plastic BSDFs",
+            "only diffuse materials (compiled out)",
+        );
     }
     out
 }

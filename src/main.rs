@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wavepath::compare::{compare, compare_where, is_lit_non_emitter};
 use wavepath::image::Image;
-use wavepath::pipeline::render;
+use wavepath::pipeline::{PipelineKind, render};
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::world::BvhKind;
@@ -112,6 +112,15 @@ struct RenderArgs {
     /// BVH layout traversed by intersect and occlude.
     #[arg(long, value_enum, default_value_t = BvhArg::Wide)]
     bvh: BvhArg,
+    /// How paths flow: `wavefront` (batches through bulk stage kernels) or `megakernel`
+    /// (each path from camera to end before the next, for A/B: same random numbers, same
+    /// image bits).
+    #[arg(long, value_enum, default_value_t = PipelineArg::Wavefront)]
+    pipeline: PipelineArg,
+    /// Run the general kernels (every feature handled by run-time tests) instead of the
+    /// ones compiled for the scene's features, for A/B. The image is the same.
+    #[arg(long)]
+    no_specialize: bool,
     /// Print the per-stage profile table after the render (on stderr), with what the scene's
     /// pipeline left out and why.
     #[arg(long)]
@@ -142,6 +151,12 @@ enum EstimatorArg {
     Cosine,
     Mis,
     Bsdf,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PipelineArg {
+    Wavefront,
+    Megakernel,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -189,6 +204,11 @@ fn render_command(args: RenderArgs) -> Result<()> {
             BvhArg::Wide => BvhKind::Wide,
             BvhArg::Binary => BvhKind::Binary,
         }),
+        pipeline: Some(match args.pipeline {
+            PipelineArg::Wavefront => PipelineKind::Wavefront,
+            PipelineArg::Megakernel => PipelineKind::Megakernel,
+        }),
+        specialize: Some(!args.no_specialize),
     };
     if overrides.batch_paths == Some(0) {
         bail!("--batch must be positive");
@@ -228,7 +248,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
     image.write_exr(&out)?;
     let png = out.with_extension("png");
     image.write_png(&png)?;
-    let left_out = wavepath::features::left_out(&prepared.world);
+    let left_out = wavepath::features::left_out(&prepared.world, settings.specialize);
     if args.profile {
         eprint!("{}", output.profile.table(output.seconds, settings.threads));
         for l in &left_out {
@@ -251,6 +271,8 @@ fn render_command(args: RenderArgs) -> Result<()> {
         "scene": args.scene.display().to_string(),
         "out": out.display().to_string(),
         "estimator": settings.estimator.name(),
+        "pipeline": settings.pipeline.name(),
+        "specialized": settings.specialize,
         "width": prepared.world.camera.width(),
         "height": prepared.world.camera.height(),
         "threads": settings.threads,

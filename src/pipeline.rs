@@ -18,15 +18,18 @@ use anyhow::{Context, Result};
 use crossbeam::utils::CachePadded;
 use glam::Vec3;
 use rayon::prelude::*;
+use std::marker::PhantomData;
 use std::sync::Mutex;
 use std::time::Instant;
 use wavepath_stages::accumulate::accumulate;
 use wavepath_stages::compact::compact;
 use wavepath_stages::escape::escape;
 use wavepath_stages::estimator::{BsdfOnly, Cosine, Estimator, EstimatorKind, Lecture, Mis};
+use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch};
 use wavepath_stages::film::FilmTile;
 use wavepath_stages::generate::generate;
 use wavepath_stages::intersect::intersect;
+use wavepath_stages::megakernel::trace_paths;
 use wavepath_stages::occlude::occlude;
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
 use wavepath_stages::shade::shade;
@@ -37,6 +40,27 @@ pub const DEFAULT_BATCH_PATHS: usize = 4096;
 /// At most this many sample indices of a pixel go into one batch, and one pass renders
 /// this many samples of every pixel.
 pub const SAMPLES_PER_PASS: u32 = 16;
+
+/// How paths flow through the work.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PipelineKind {
+    /// Batches of paths through bulk stage kernels, wave after wave (wavepath's design).
+    #[default]
+    Wavefront,
+    /// Each path from camera to end before the next (`stages::megakernel`): the A/B
+    /// baseline and test oracle. Same random numbers, same bits.
+    Megakernel,
+}
+
+impl PipelineKind {
+    /// The name used on the command line and in the stats.
+    pub fn name(self) -> &'static str {
+        match self {
+            PipelineKind::Wavefront => "wavefront",
+            PipelineKind::Megakernel => "megakernel",
+        }
+    }
+}
 
 /// How to render.
 #[derive(Clone, Copy, Debug)]
@@ -53,6 +77,11 @@ pub struct RenderSettings {
     pub max_depth: u32,
     /// Target number of paths per batch.
     pub batch_paths: usize,
+    /// Wavefront or per-path loop.
+    pub pipeline: PipelineKind,
+    /// Compile-time specialisation to the scene's features (false: the general kernels,
+    /// for A/B).
+    pub specialize: bool,
 }
 
 impl Default for RenderSettings {
@@ -64,6 +93,8 @@ impl Default for RenderSettings {
             estimator: EstimatorKind::default(),
             max_depth: u32::MAX,
             batch_paths: DEFAULT_BATCH_PATHS,
+            pipeline: PipelineKind::default(),
+            specialize: true,
         }
     }
 }
@@ -97,7 +128,7 @@ pub struct RenderOutput {
 impl RenderOutput {
     /// Rays traced: closest-hit plus shadow rays.
     pub fn rays(&self) -> u64 {
-        self.profile.closest_rays() + self.profile.shadow_rays()
+        self.profile.closest_rays + self.profile.shadow_rays
     }
 }
 
@@ -157,6 +188,7 @@ pub fn render(
         })
         .collect();
     let passes = settings.spp.div_ceil(samples_per_pass);
+    let features = SceneFeatures::of(world);
 
     let start = Instant::now();
     for pass in 0..passes {
@@ -169,12 +201,19 @@ pub fn render(
                 let mut guard = scratch[worker]
                     .lock()
                     .unwrap_or_else(|poisoned| poisoned.into_inner());
-                let (w, st, f, n) = (world, settings, first, samples);
+                let batch = Batch {
+                    world,
+                    settings,
+                    tile,
+                    first,
+                    samples,
+                    scratch: &mut guard,
+                };
                 match settings.estimator {
-                    EstimatorKind::Lecture => trace_batch::<Lecture>(w, st, tile, f, n, &mut guard),
-                    EstimatorKind::Cosine => trace_batch::<Cosine>(w, st, tile, f, n, &mut guard),
-                    EstimatorKind::Mis => trace_batch::<Mis>(w, st, tile, f, n, &mut guard),
-                    EstimatorKind::Bsdf => trace_batch::<BsdfOnly>(w, st, tile, f, n, &mut guard),
+                    EstimatorKind::Lecture => batch.run_with::<Lecture>(features),
+                    EstimatorKind::Cosine => batch.run_with::<Cosine>(features),
+                    EstimatorKind::Mis => batch.run_with::<Mis>(features),
+                    EstimatorKind::Bsdf => batch.run_with::<BsdfOnly>(features),
                 }
             });
         });
@@ -206,16 +245,59 @@ pub fn render(
     })
 }
 
-/// Runs one batch (samples `first .. first + samples` of every pixel of `tile`) through
-/// every stage until its last path has ended, then into the film.
-fn trace_batch<E: Estimator>(
-    world: &World,
-    settings: &RenderSettings,
-    tile: &mut FilmTile,
+/// One batch: samples `first .. first + samples` of every pixel of `tile`.
+struct Batch<'a> {
+    world: &'a World,
+    settings: &'a RenderSettings,
+    tile: &'a mut FilmTile,
     first: u32,
     samples: u32,
-    s: &mut Scratch,
-) {
+    scratch: &'a mut Scratch,
+}
+
+impl Batch<'_> {
+    /// Traces the batch with estimator `E` and the kernels compiled for `features`.
+    fn run_with<E: Estimator>(self, features: SceneFeatures) {
+        let specialize = self.settings.specialize;
+        dispatch(
+            features,
+            specialize,
+            WithEstimator::<E> {
+                batch: self,
+                estimator: PhantomData,
+            },
+        );
+    }
+}
+
+/// A batch and its estimator, waiting for the feature set ([`dispatch`]).
+struct WithEstimator<'a, E> {
+    batch: Batch<'a>,
+    estimator: PhantomData<E>,
+}
+
+impl<E: Estimator> Specialized for WithEstimator<'_, E> {
+    type Output = ();
+
+    fn run<F: FeatureSet>(self) {
+        match self.batch.settings.pipeline {
+            PipelineKind::Wavefront => trace_batch::<E, F>(self.batch),
+            PipelineKind::Megakernel => loop_batch::<E, F>(self.batch),
+        }
+    }
+}
+
+/// Runs one batch (samples `first .. first + samples` of every pixel of `tile`) through
+/// every stage until its last path has ended, then into the film.
+fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
+    let Batch {
+        world,
+        settings,
+        tile,
+        first,
+        samples,
+        scratch,
+    } = b;
     let Scratch {
         paths,
         hits,
@@ -223,7 +305,7 @@ fn trace_batch<E: Estimator>(
         escaped,
         finished,
         profile,
-    } = s;
+    } = scratch;
     let t = Instant::now();
     generate(
         &world.camera,
@@ -242,9 +324,10 @@ fn trace_batch<E: Estimator>(
         let t = Instant::now();
         intersect(world, paths, hits);
         profile.record(Stage::Intersect, t, n, n);
+        profile.closest_rays += n as u64;
 
         let t = Instant::now();
-        let shaded = shade::<E>(world, bounce, paths, hits, shadows, escaped);
+        let shaded = shade::<E, F>(world, bounce, paths, hits, shadows, escaped);
         profile.record(Stage::Shade, t, n, shaded.shadow_rays);
         profile.missed_rays += shaded.missed as u64;
         profile.texture_lookups += shaded.texture_lookups as u64;
@@ -259,6 +342,7 @@ fn trace_batch<E: Estimator>(
         let t = Instant::now();
         let unblocked = occlude(world, shadows, paths);
         profile.record(Stage::Occlude, t, shaded.shadow_rays, unblocked);
+        profile.shadow_rays += shaded.shadow_rays as u64;
 
         let t = Instant::now();
         let counts = compact::<E>(bounce, settings.max_depth, paths, finished);
@@ -268,5 +352,32 @@ fn trace_batch<E: Estimator>(
 
     let t = Instant::now();
     accumulate(&finished[..batch], tile);
+    profile.record(Stage::Accumulate, t, batch, batch);
+}
+
+/// The same batch through the per-path loop: one timed call for all of its paths' work,
+/// then the same accumulate stage.
+fn loop_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
+    let batch = b.tile.tile.pixels() * b.samples as usize;
+    let t = Instant::now();
+    let counts = trace_paths::<E, F>(
+        b.world,
+        b.tile.tile,
+        b.first,
+        b.samples,
+        b.settings.seed,
+        b.settings.max_depth,
+        &mut b.scratch.finished,
+    );
+    let profile = &mut b.scratch.profile;
+    profile.record(Stage::PathLoop, t, batch, batch);
+    profile.closest_rays += counts.closest_rays as u64;
+    profile.shadow_rays += counts.shadow_rays as u64;
+    profile.missed_rays += counts.missed as u64;
+    profile.texture_lookups += counts.texture_lookups as u64;
+    profile.dielectric_events += counts.dielectric_events as u64;
+
+    let t = Instant::now();
+    accumulate(&b.scratch.finished[..batch], b.tile);
     profile.record(Stage::Accumulate, t, batch, batch);
 }

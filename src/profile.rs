@@ -27,11 +27,13 @@ pub enum Stage {
     Compact,
     /// Film sums.
     Accumulate,
+    /// Everything but the film sums, one path at a time (`--pipeline megakernel` only).
+    PathLoop,
 }
 
 impl Stage {
     /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 7] = [
+    pub const ALL: [Stage; 8] = [
         Stage::Generate,
         Stage::Intersect,
         Stage::Shade,
@@ -39,6 +41,7 @@ impl Stage {
         Stage::Occlude,
         Stage::Compact,
         Stage::Accumulate,
+        Stage::PathLoop,
     ];
 
     /// The stage's name in tables and JSON.
@@ -51,6 +54,7 @@ impl Stage {
             Stage::Occlude => "occlude",
             Stage::Compact => "compact",
             Stage::Accumulate => "accumulate",
+            Stage::PathLoop => "path loop",
         }
     }
 
@@ -74,6 +78,8 @@ impl Stage {
             Stage::Compact => 2 * PathQueue::ITEM_BYTES,
             // Reads a radiance, updates sums (2 × 3 f64) and a count.
             Stage::Accumulate => V3 + 2 * 2 * 24 + 4,
+            // One path's state, kept in registers; the radiance written at its end.
+            Stage::PathLoop => V3,
         }
     }
 }
@@ -95,7 +101,11 @@ pub struct StageStat {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Profile {
     /// Indexed by `Stage as usize`.
-    pub stages: [StageStat; 7],
+    pub stages: [StageStat; 8],
+    /// Closest-hit rays traced (camera and continuation rays).
+    pub closest_rays: u64,
+    /// Shadow rays traced.
+    pub shadow_rays: u64,
     /// Closest-hit rays that hit nothing (left the scene).
     pub missed_rays: u64,
     /// Texture lookups made by the shade stage.
@@ -123,6 +133,8 @@ impl Profile {
             a.items_out += b.items_out;
             a.nanos += b.nanos;
         }
+        self.closest_rays += other.closest_rays;
+        self.shadow_rays += other.shadow_rays;
         self.missed_rays += other.missed_rays;
         self.texture_lookups += other.texture_lookups;
         self.dielectric_events += other.dielectric_events;
@@ -131,16 +143,6 @@ impl Profile {
     /// The stage's record.
     pub fn get(&self, stage: Stage) -> &StageStat {
         &self.stages[stage as usize]
-    }
-
-    /// Closest-hit rays traced (camera and continuation rays).
-    pub fn closest_rays(&self) -> u64 {
-        self.get(Stage::Intersect).items_in
-    }
-
-    /// Shadow rays traced.
-    pub fn shadow_rays(&self) -> u64 {
-        self.get(Stage::Occlude).items_in
     }
 
     /// The `--stats` JSON: per-stage calls, items, seconds (worker seconds divided by
@@ -168,7 +170,7 @@ impl Profile {
                 })
             })
             .collect();
-        let rays = self.closest_rays() + self.shadow_rays();
+        let rays = self.closest_rays + self.shadow_rays;
         serde_json::json!({
             "seconds": render_seconds,
             "load_seconds": load_seconds,
@@ -177,8 +179,8 @@ impl Profile {
             "left_out": left_out,
             "paths": paths,
             "rays": rays,
-            "closest_rays": self.closest_rays(),
-            "shadow_rays": self.shadow_rays(),
+            "closest_rays": self.closest_rays,
+            "shadow_rays": self.shadow_rays,
             "missed_rays": self.missed_rays,
             "texture_lookups": self.texture_lookups,
             "dielectric_events": self.dielectric_events,

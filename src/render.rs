@@ -1,7 +1,7 @@
 //! From a scene path and the user's overrides to a built world and render settings: the
 //! part of `wavepath render` that tests and benchmarks share with the CLI.
 
-use crate::pipeline::RenderSettings;
+use crate::pipeline::{PipelineKind, RenderSettings};
 use crate::scene::{self, Scene};
 use anyhow::{Result, anyhow, bail};
 use std::path::Path;
@@ -30,6 +30,10 @@ pub struct Overrides {
     pub batch_paths: Option<usize>,
     /// BVH layout.
     pub bvh: Option<BvhKind>,
+    /// Wavefront or per-path loop.
+    pub pipeline: Option<PipelineKind>,
+    /// Whether kernels are specialised to the scene's features.
+    pub specialize: Option<bool>,
 }
 
 /// A scene ready to render.
@@ -70,6 +74,8 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
         estimator: overrides.estimator.unwrap_or_default(),
         max_depth: overrides.max_depth.unwrap_or(defaults.max_depth),
         batch_paths: overrides.batch_paths.unwrap_or(defaults.batch_paths),
+        pipeline: overrides.pipeline.unwrap_or(defaults.pipeline),
+        specialize: overrides.specialize.unwrap_or(defaults.specialize),
     };
     Ok(Prepared {
         scene,

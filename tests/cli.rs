@@ -130,6 +130,9 @@ fn help_explains_every_render_flag() {
         "--width",
         "--height",
         "--profile",
+        "--stats",
+        "--pipeline",
+        "--no-specialize",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}");
     }

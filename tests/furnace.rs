@@ -208,8 +208,8 @@ fn closed_box_and_sphere_leak_no_ray_and_block_no_shadow_ray() {
             );
             let p = &out.profile;
             let (rays, shadow, unblocked) = (
-                p.closest_rays(),
-                p.shadow_rays(),
+                p.closest_rays,
+                p.shadow_rays,
                 p.get(Stage::Occlude).items_out,
             );
             let missed = p.missed_rays;

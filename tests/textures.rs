@@ -3,49 +3,11 @@
 
 mod common;
 
-use common::{pooled_mean, scene_path};
-use std::path::Path;
+use common::{pooled_mean, scene_path, textured_floor};
 use wavepath::pipeline::render;
 use wavepath::render::{Overrides, prepare};
 use wavepath::scene::obj::decode_srgb;
 use wavepath_stages::estimator::EstimatorKind;
-
-/// A `w` × `h` 8-bit sRGB PNG, every texel `rgb`.
-fn write_png(path: &Path, w: u32, h: u32, rgb: [u8; 3]) {
-    let file = std::fs::File::create(path).expect("create");
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w, h);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header().expect("header");
-    writer
-        .write_image_data(&rgb.repeat((w * h) as usize))
-        .expect("data");
-}
-
-/// A textured floor (2 triangles with texture coordinates) under a constant environment.
-fn textured_floor(dir: &Path, kd: [f32; 3], texel: [u8; 3]) {
-    write_png(&dir.join("tex.png"), 4, 4, texel);
-    std::fs::write(
-        dir.join("floor.mtl"),
-        format!(
-            "newmtl t\nKd {} {} {}\nmap_Kd tex.png\n",
-            kd[0], kd[1], kd[2]
-        ),
-    )
-    .expect("write");
-    std::fs::write(
-        dir.join("floor.obj"),
-        "mtllib floor.mtl\nv -1000 0 -1000\nv 1000 0 -1000\nv 1000 0 1000\nv -1000 0 1000\n\
-         vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl t\nf 1/1 4/4 3/3\nf 1/1 3/3 2/2\n",
-    )
-    .expect("write");
-    std::fs::write(
-        dir.join("scene.toml"),
-        "[camera]\norigin = [0, 1, 0]\ntarget = [0, 0, 0.001]\nup = [0, 0, 1]\nvfov = 30\n[film]\nwidth = 16\nheight = 16\n\
-         [environment]\nradiance = [1, 1, 1]\n[[mesh]]\nobj = \"floor.obj\"\n",
-    )
-    .expect("write");
-}
 
 /// Under a constant environment L, a Lambertian plane's radiance is ρ·L; here ρ = Kd × the
 /// texel decoded from sRGB.
@@ -115,9 +77,8 @@ fn missing_texture_warns_and_renders_untextured() {
 
 /// The Cornell box has no textures, environment or glass: no texture coordinates are kept
 /// and the shade kernel that runs has the lookup compiled out (the counter confirms it), the
-/// escape stage does not run, and no path scatters at a dielectric. (The dielectric branch
-/// is still a match arm in the BSDF, not compiled out: that is the performance issue's
-/// specialisation.)
+/// escape stage does not run, and no path scatters at a dielectric: the kernels run are
+/// compiled for diffuse materials only, so the dielectric code is not in them.
 #[test]
 fn a_scene_without_textures_environment_or_glass_runs_none_of_them() {
     let overrides = Overrides {
@@ -136,4 +97,12 @@ fn a_scene_without_textures_environment_or_glass_runs_none_of_them() {
         0,
         "no environment, no escape stage"
     );
+    assert_eq!(out.profile.dielectric_events, 0);
+    let features = wavepath_stages::features::SceneFeatures::of(&prepared.world);
+    assert_eq!(
+        features.kind_mask(),
+        wavepath_stages::bsdf::kinds::LAMBERTIAN,
+        "the kernels are compiled for diffuse materials only"
+    );
+    assert!(!features.environment && !features.textures);
 }

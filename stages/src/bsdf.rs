@@ -73,34 +73,107 @@ pub struct BsdfSample {
     pub delta: bool,
 }
 
+/// Bit masks naming the kinds of [`Bsdf`], so that a kernel can be compiled for the kinds a
+/// scene has: an arm whose kind is not in the mask is dead code, not a branch per ray.
+pub mod kinds {
+    /// [`super::Bsdf::Lambertian`].
+    pub const LAMBERTIAN: u8 = 1;
+    /// [`super::Bsdf::Mirror`].
+    pub const MIRROR: u8 = 2;
+    /// [`super::Bsdf::Dielectric`].
+    pub const DIELECTRIC: u8 = 4;
+    /// [`super::Bsdf::Plastic`].
+    pub const PLASTIC: u8 = 8;
+    /// [`super::Bsdf::Conductor`].
+    pub const CONDUCTOR: u8 = 16;
+    /// Every kind: the general kernel.
+    pub const ALL: u8 = LAMBERTIAN | MIRROR | DIELECTRIC | PLASTIC | CONDUCTOR;
+
+    /// Whether `mask` contains `kind`.
+    #[inline(always)]
+    pub const fn has(mask: u8, kind: u8) -> bool {
+        mask & kind != 0
+    }
+}
+
+use kinds::has;
+
+/// A set of BSDF kinds known at compile time (a [`kinds`] mask as a type).
+pub trait KindSet {
+    /// The mask.
+    const KINDS: u8;
+}
+
+/// Every kind: what the unrestricted methods compile for.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AllKinds;
+
+impl KindSet for AllKinds {
+    const KINDS: u8 = kinds::ALL;
+}
+
 /// Roughness below which a conductor is treated as a perfect mirror (GGX's density
 /// overflows f32 as α → 0).
 pub const MIN_ALPHA: f32 = 1e-3;
 
 impl Bsdf {
+    /// This BSDF's bit in [`kinds`].
+    pub fn kind(&self) -> u8 {
+        match self {
+            Bsdf::Lambertian { .. } => kinds::LAMBERTIAN,
+            Bsdf::Mirror { .. } => kinds::MIRROR,
+            Bsdf::Dielectric { .. } => kinds::DIELECTRIC,
+            Bsdf::Plastic { .. } => kinds::PLASTIC,
+            Bsdf::Conductor { .. } => kinds::CONDUCTOR,
+        }
+    }
+
     /// Whether every lobe is a delta: next-event estimation cannot help here.
     #[inline(always)]
     pub fn is_delta(&self) -> bool {
-        matches!(self, Bsdf::Mirror { .. } | Bsdf::Dielectric { .. })
+        self.is_delta_among::<AllKinds>()
+    }
+
+    /// [`Bsdf::is_delta`] for a BSDF whose kind is in `K`.
+    #[inline(always)]
+    pub fn is_delta_among<K: KindSet>(&self) -> bool {
+        match self {
+            Bsdf::Mirror { .. } => has(K::KINDS, kinds::MIRROR),
+            Bsdf::Dielectric { .. } => has(K::KINDS, kinds::DIELECTRIC),
+            _ => false,
+        }
     }
 
     /// Whether the BSDF only reflects (so the shading frame can be flipped to `wo`'s side).
     #[inline(always)]
     pub fn is_two_sided_reflector(&self) -> bool {
-        !matches!(self, Bsdf::Dielectric { .. })
+        self.is_two_sided_reflector_among::<AllKinds>()
+    }
+
+    /// [`Bsdf::is_two_sided_reflector`] for a BSDF whose kind is in `K`.
+    #[inline(always)]
+    pub fn is_two_sided_reflector_among<K: KindSet>(&self) -> bool {
+        !(has(K::KINDS, kinds::DIELECTRIC) && matches!(self, Bsdf::Dielectric { .. }))
     }
 
     /// f(wo, wi) · |cos θi| (zero for delta BSDFs, whose f is a distribution).
     #[inline(always)]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        self.eval_among::<AllKinds>(wo, wi)
+    }
+
+    /// [`Bsdf::eval`] compiled for the kinds in `K` only (any other kind evaluates to 0;
+    /// the caller guarantees there is none).
+    #[inline(always)]
+    pub fn eval_among<K: KindSet>(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         match *self {
-            Bsdf::Lambertian { reflectance } => {
+            Bsdf::Lambertian { reflectance } if has(K::KINDS, kinds::LAMBERTIAN) => {
                 if wo.z * wi.z <= 0.0 {
                     return Vec3::ZERO;
                 }
                 reflectance * (FRAC_1_PI * wi.z.abs())
             }
-            Bsdf::Conductor { reflectance, alpha } => {
+            Bsdf::Conductor { reflectance, alpha } if has(K::KINDS, kinds::CONDUCTOR) => {
                 if wo.z * wi.z <= 0.0 {
                     return Vec3::ZERO;
                 }
@@ -113,7 +186,7 @@ impl Bsdf {
                 diffuse,
                 specular,
                 alpha,
-            } => {
+            } if has(K::KINDS, kinds::PLASTIC) => {
                 if wo.z * wi.z <= 0.0 {
                     return Vec3::ZERO;
                 }
@@ -121,7 +194,7 @@ impl Bsdf {
                 coat(specular, alpha).eval(wo, wi)
                     + ashikhmin_shirley_diffuse(diffuse, specular, wo.z, wi.z) * wi.z.abs()
             }
-            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
+            _ => Vec3::ZERO,
         }
     }
 
@@ -129,14 +202,20 @@ impl Bsdf {
     /// BSDFs).
     #[inline(always)]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        self.pdf_among::<AllKinds>(wo, wi)
+    }
+
+    /// [`Bsdf::pdf`] compiled for the kinds in `K` only.
+    #[inline(always)]
+    pub fn pdf_among<K: KindSet>(&self, wo: Vec3, wi: Vec3) -> f32 {
         match *self {
-            Bsdf::Lambertian { .. } => {
+            Bsdf::Lambertian { .. } if has(K::KINDS, kinds::LAMBERTIAN) => {
                 if wo.z * wi.z <= 0.0 {
                     return 0.0;
                 }
                 cosine_hemisphere_pdf(wi.z.abs())
             }
-            Bsdf::Conductor { alpha, .. } => {
+            Bsdf::Conductor { alpha, .. } if has(K::KINDS, kinds::CONDUCTOR) => {
                 if wo.z * wi.z <= 0.0 {
                     return 0.0;
                 }
@@ -147,7 +226,7 @@ impl Bsdf {
                 diffuse,
                 specular,
                 alpha,
-            } => {
+            } if has(K::KINDS, kinds::PLASTIC) => {
                 if wo.z * wi.z <= 0.0 {
                     return 0.0;
                 }
@@ -155,7 +234,7 @@ impl Bsdf {
                 p * coat(specular, alpha).pdf(wo, wi)
                     + (1.0 - p) * cosine_hemisphere_pdf(wi.z.abs())
             }
-            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
+            _ => 0.0,
         }
     }
 
@@ -164,8 +243,15 @@ impl Bsdf {
     /// below the horizon).
     #[inline(always)]
     pub fn sample(&self, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample> {
+        self.sample_among::<AllKinds>(wo, u, u_lobe)
+    }
+
+    /// [`Bsdf::sample`] compiled for the kinds in `K` only (any other kind samples
+    /// nothing).
+    #[inline(always)]
+    pub fn sample_among<K: KindSet>(&self, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample> {
         match *self {
-            Bsdf::Lambertian { reflectance } => {
+            Bsdf::Lambertian { reflectance } if has(K::KINDS, kinds::LAMBERTIAN) => {
                 let mut wi = cosine_hemisphere(u);
                 if wo.z < 0.0 {
                     wi.z = -wi.z;
@@ -178,20 +264,20 @@ impl Bsdf {
                     delta: false,
                 })
             }
-            Bsdf::Mirror { reflectance } => Some(BsdfSample {
+            Bsdf::Mirror { reflectance } if has(K::KINDS, kinds::MIRROR) => Some(BsdfSample {
                 wi: Vec3::new(-wo.x, -wo.y, wo.z),
                 weight: reflectance,
                 pdf: 1.0,
                 delta: true,
             }),
-            Bsdf::Dielectric { ior, transmission } => {
+            Bsdf::Dielectric { ior, transmission } if has(K::KINDS, kinds::DIELECTRIC) => {
                 sample_dielectric(wo, ior, transmission, u_lobe)
             }
             Bsdf::Plastic {
                 diffuse,
                 specular,
                 alpha,
-            } => {
+            } if has(K::KINDS, kinds::PLASTIC) => {
                 // One lobe sampled, the density of both: the weight is f·cos / (mixture pdf).
                 let p = plastic_specular_probability(diffuse, specular);
                 let wi = if u_lobe < p {
@@ -203,15 +289,15 @@ impl Bsdf {
                     }
                     wi
                 };
-                let pdf = self.pdf(wo, wi);
+                let pdf = self.pdf_among::<K>(wo, wi);
                 (pdf > 0.0).then(|| BsdfSample {
                     wi,
-                    weight: self.eval(wo, wi) / pdf,
+                    weight: self.eval_among::<K>(wo, wi) / pdf,
                     pdf,
                     delta: false,
                 })
             }
-            Bsdf::Conductor { reflectance, alpha } => {
+            Bsdf::Conductor { reflectance, alpha } if has(K::KINDS, kinds::CONDUCTOR) => {
                 let flip = if wo.z < 0.0 { -1.0 } else { 1.0 };
                 let wo_up = wo * flip;
                 let m = sample_visible_normal(wo_up, alpha, u);
@@ -230,6 +316,7 @@ impl Bsdf {
                     delta: false,
                 })
             }
+            _ => None,
         }
     }
 }

@@ -29,16 +29,9 @@ pub fn compact<E: Estimator>(
     let depth_left = bounce + 1 < max_depth;
     let mut write = 0;
     for read in 0..n {
-        let mut alive = paths.alive[read] && depth_left;
-        if alive {
-            let q = E::survival_probability(bounce, paths.throughput[read]);
-            if q < 1.0 {
-                alive = uniform(paths.key[read], dim::at_bounce(bounce, dim::ROULETTE)) < q;
-                if alive {
-                    paths.throughput[read] /= q;
-                }
-            }
-        }
+        let alive = paths.alive[read]
+            && depth_left
+            && survives_roulette::<E>(bounce, paths.key[read], &mut paths.throughput[read]);
         if alive {
             if write != read {
                 paths.move_item(read, write);
@@ -53,4 +46,19 @@ pub fn compact<E: Estimator>(
         survived: write,
         ended: n - write,
     }
+}
+
+/// Russian roulette for one path after vertex `bounce`: whether it survives, with the
+/// survivor's `throughput` divided by its survival probability.
+#[inline(always)]
+pub fn survives_roulette<E: Estimator>(bounce: u32, key: u64, throughput: &mut Vec3) -> bool {
+    let q = E::survival_probability(bounce, *throughput);
+    if q >= 1.0 {
+        return true;
+    }
+    let survives = uniform(key, dim::at_bounce(bounce, dim::ROULETTE)) < q;
+    if survives {
+        *throughput /= q;
+    }
+    survives
 }

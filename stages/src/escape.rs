@@ -10,6 +10,7 @@
 use crate::estimator::{Estimator, power_heuristic};
 use crate::queue::{EscapedQueue, PathQueue};
 use crate::world::World;
+use glam::Vec3;
 
 /// Adds the environment's radiance to every escaped path after vertex `bounce − 1`
 /// (bounce 0 = camera rays). Returns how many paths gained radiance.
@@ -19,28 +20,45 @@ pub fn escape<E: Estimator>(
     escaped: &EscapedQueue,
     paths: &mut PathQueue,
 ) -> usize {
-    let Some(environment) = &world.environment else {
-        return 0;
-    };
     let mut lit = 0;
     for j in 0..escaped.len() {
         let i = escaped.path[j] as usize;
-        let direction = paths.direction[i];
-        let prev_pdf = paths.prev_pdf[i];
-        let weight = if bounce == 0 || prev_pdf == 0.0 || !E::NEE {
-            1.0
-        } else if E::MIS {
-            power_heuristic(
-                prev_pdf,
-                environment.pdf(direction) * world.environment_selection,
-            )
-        } else {
-            0.0
-        };
-        if weight > 0.0 {
-            paths.radiance[i] += paths.throughput[i] * environment.eval(direction) * weight;
+        let gained = escaped_radiance::<E>(
+            world,
+            bounce,
+            paths.direction[i],
+            paths.prev_pdf[i],
+            paths.throughput[i],
+        );
+        if let Some(radiance) = gained {
+            paths.radiance[i] += radiance;
             lit += 1;
         }
     }
     lit
+}
+
+/// The radiance one escaped path gains (already weighted and multiplied by its
+/// `throughput`), or `None` when the estimator gives the environment no weight here or the
+/// scene has none.
+#[inline(always)]
+pub fn escaped_radiance<E: Estimator>(
+    world: &World,
+    bounce: u32,
+    direction: Vec3,
+    prev_pdf: f32,
+    throughput: Vec3,
+) -> Option<Vec3> {
+    let environment = world.environment.as_ref()?;
+    let weight = if bounce == 0 || prev_pdf == 0.0 || !E::NEE {
+        1.0
+    } else if E::MIS {
+        power_heuristic(
+            prev_pdf,
+            environment.pdf(direction) * world.environment_selection,
+        )
+    } else {
+        0.0
+    };
+    (weight > 0.0).then(|| throughput * environment.eval(direction) * weight)
 }

@@ -2,7 +2,7 @@
 
 use crate::camera::Camera;
 use crate::film::Tile;
-use crate::queue::PathQueue;
+use crate::queue::{PathItem, PathQueue};
 use crate::rng::{dim, path_key, uniform};
 use glam::Vec3;
 
@@ -22,21 +22,35 @@ pub fn generate(
     let pixels = tile.pixels();
     let n = pixels * samples as usize;
     paths.set_len(n);
-    let origin = camera.origin();
-    let width = camera.width();
     for slot in 0..n {
-        let (x, y) = tile.pixel(slot % pixels);
-        let sample = first_sample + (slot / pixels) as u32;
-        let key = path_key(seed, y * width + x, sample);
-        let fx = x as f32 + uniform(key, dim::PIXEL_X);
-        let fy = y as f32 + uniform(key, dim::PIXEL_Y);
-        paths.origin[slot] = origin;
-        paths.direction[slot] = camera.direction(fx, fy);
-        paths.throughput[slot] = Vec3::ONE;
-        paths.radiance[slot] = Vec3::ZERO;
-        paths.prev_pdf[slot] = 0.0;
-        paths.key[slot] = key;
-        paths.slot[slot] = slot as u32;
-        paths.alive[slot] = true;
+        paths.set(slot, camera_path(camera, tile, first_sample, seed, slot));
+    }
+}
+
+/// The camera path in batch slot `slot` of `tile`: slots run over the tile's pixels for
+/// sample `first_sample`, then for the next sample, and so on.
+#[inline(always)]
+pub fn camera_path(
+    camera: &Camera,
+    tile: Tile,
+    first_sample: u32,
+    seed: u64,
+    slot: usize,
+) -> PathItem {
+    let pixels = tile.pixels();
+    let (x, y) = tile.pixel(slot % pixels);
+    let sample = first_sample + (slot / pixels) as u32;
+    let key = path_key(seed, y * camera.width() + x, sample);
+    let fx = x as f32 + uniform(key, dim::PIXEL_X);
+    let fy = y as f32 + uniform(key, dim::PIXEL_Y);
+    PathItem {
+        origin: camera.origin(),
+        direction: camera.direction(fx, fy),
+        throughput: Vec3::ONE,
+        radiance: Vec3::ZERO,
+        prev_pdf: 0.0,
+        key,
+        slot: slot as u32,
+        alive: true,
     }
 }

@@ -11,6 +11,11 @@
 //! Every stage is a plain function over whole queues, deterministic given its inputs, with
 //! no hidden state, no allocation and no I/O. The driver (the `wavepath` crate's pipeline)
 //! runs a cache-sized batch of paths through all stages on each worker thread.
+//!
+//! Each stage's per-item work is a function of its own (`camera_path`, `shade_vertex`,
+//! `escaped_radiance`, `survives_roulette`), which the bulk kernels loop over and which
+//! [`megakernel`] calls one path at a time, for A/B and as a bit-exact oracle. Kernels are
+//! compiled per [`features::FeatureSet`], so what a scene lacks is not in their code.
 
 #![warn(missing_docs)]
 
@@ -22,10 +27,12 @@ pub mod distribution;
 pub mod environment;
 pub mod escape;
 pub mod estimator;
+pub mod features;
 pub mod film;
 pub mod generate;
 pub mod intersect;
 pub mod lights;
+pub mod megakernel;
 pub mod microfacet;
 pub mod occlude;
 pub mod queue;

@@ -120,10 +120,14 @@ impl Lights {
     /// If there are no emitters; the world refuses such scenes.
     #[inline(always)]
     pub fn sample(&self, u_select: f32, u_point: Vec2) -> LightSample {
-        let index = self
-            .cdf
-            .partition_point(|&c| c <= u_select)
-            .min(self.triangles.len() - 1);
+        // One emitter needs no selection; one well-predicted test per sample skips the walk.
+        let index = if self.triangles.len() == 1 {
+            0
+        } else {
+            self.cdf
+                .partition_point(|&c| c <= u_select)
+                .min(self.triangles.len() - 1)
+        };
         let light = &self.triangles[index];
         let b = uniform_triangle(u_point);
         let point = point_from_barycentric(light.vertices, b.x, b.y);

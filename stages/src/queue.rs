@@ -93,6 +93,12 @@ macro_rules! soa_queue {
                 $item { $( $field: self.$field[i], )* }
             }
 
+            /// Overwrites the item at index `i` (which must be live).
+            #[inline(always)]
+            pub fn set(&mut self, i: usize, item: $item) {
+                $( self.$field[i] = item.$field; )*
+            }
+
             /// Copies item `from` over item `to` (used by compaction, `to <= from`).
             #[inline(always)]
             pub fn move_item(&mut self, from: usize, to: usize) {

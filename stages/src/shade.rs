@@ -23,9 +23,12 @@
 //! bounce, which NEE cannot sample. It still reflects with its own BSDF, so the path goes
 //! on from it.
 
-use crate::bsdf::{Bsdf, BsdfSample};
+use crate::bsdf::{Bsdf, BsdfSample, kinds};
 use crate::estimator::{Estimator, power_heuristic};
-use crate::queue::{EscapedItem, EscapedQueue, HitQueue, PathQueue, ShadowItem, ShadowQueue};
+use crate::features::FeatureSet;
+use crate::queue::{
+    EscapedItem, EscapedQueue, HitQueue, PathItem, PathQueue, ShadowItem, ShadowQueue,
+};
 use crate::rng::{dim, uniform};
 use crate::surface::{SurfacePoint, hit_point, offset_origin};
 use crate::warp::{UNIFORM_HEMISPHERE_PDF, orthonormal_basis, uniform_hemisphere};
@@ -53,8 +56,8 @@ pub struct ShadeCounts {
 /// shadow ray per non-delta hit into `shadows`, and the continuation ray written back into
 /// `paths`. Paths whose ray missed end here; when the scene has an environment their indices
 /// go to `escaped` for the escape stage. Paths whose continuation carries nothing are marked
-/// not alive too.
-pub fn shade<E: Estimator>(
+/// not alive too. Compiled for the scene's feature set `F` ([`crate::features`]).
+pub fn shade<E: Estimator, F: FeatureSet>(
     world: &World,
     bounce: u32,
     paths: &mut PathQueue,
@@ -62,43 +65,255 @@ pub fn shade<E: Estimator>(
     shadows: &mut ShadowQueue,
     escaped: &mut EscapedQueue,
 ) -> ShadeCounts {
-    // Each feature the scene lacks is compiled out of the kernel it runs, rather than
-    // tested per ray: vertex normals, an environment, textures.
-    if world.shading_normals.is_some() {
-        with_normals::<E, true>(world, bounce, paths, hits, shadows, escaped)
-    } else {
-        with_normals::<E, false>(world, bounce, paths, hits, shadows, escaped)
+    shadows.clear();
+    escaped.clear();
+    let mut counts = ShadeCounts::default();
+    // Under the general kernel a scene without an environment has no escape queue.
+    let queue_escaped = F::ENVIRONMENT && world.environment.is_some();
+    for i in 0..paths.len() {
+        let mut path = paths.get(i);
+        let vertex = shade_vertex::<E, F>(world, bounce, &mut path, hits.triangle[i], hits.t[i]);
+        paths.set(i, path);
+        counts.missed += usize::from(vertex.missed);
+        counts.texture_lookups += usize::from(vertex.texture_lookup);
+        counts.dielectric_events += usize::from(vertex.dielectric);
+        if vertex.missed && queue_escaped {
+            escaped.push(EscapedItem { path: i as u32 });
+        }
+        if let Some(shadow) = vertex.shadow {
+            shadows.push(ShadowItem {
+                path: i as u32,
+                ..shadow
+            });
+        }
     }
+    counts.shadow_rays = shadows.len();
+    counts
 }
 
-fn with_normals<E: Estimator, const SMOOTH: bool>(
-    world: &World,
-    bounce: u32,
-    paths: &mut PathQueue,
-    hits: &HitQueue,
-    shadows: &mut ShadowQueue,
-    escaped: &mut EscapedQueue,
-) -> ShadeCounts {
-    if world.environment.is_some() {
-        with_environment::<E, SMOOTH, true>(world, bounce, paths, hits, shadows, escaped)
-    } else {
-        with_environment::<E, SMOOTH, false>(world, bounce, paths, hits, shadows, escaped)
-    }
+/// What shading one vertex produced besides the updated path.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Vertex {
+    /// The ray hit nothing: the path has ended (and may gather the environment).
+    pub missed: bool,
+    /// The NEE shadow ray, if one is worth tracing (its `path` field is 0: the caller's
+    /// index goes there).
+    pub shadow: Option<ShadowItem>,
+    /// A texture was looked up.
+    pub texture_lookup: bool,
+    /// The surface was a dielectric.
+    pub dielectric: bool,
 }
 
-fn with_environment<E: Estimator, const SMOOTH: bool, const ENV: bool>(
+/// Shades one path's vertex `bounce`, whose ray hit `triangle` at distance `t` (or
+/// [`NO_HIT`]): adds the emission seen, prepares the NEE shadow ray, and turns `path` into
+/// its continuation (or marks it ended). The shade stage runs this over a whole queue; the
+/// per-path loop ([`crate::megakernel`]) runs it one path at a time, so both pipelines do
+/// the same arithmetic.
+#[inline(always)]
+pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     world: &World,
     bounce: u32,
-    paths: &mut PathQueue,
-    hits: &HitQueue,
-    shadows: &mut ShadowQueue,
-    escaped: &mut EscapedQueue,
-) -> ShadeCounts {
-    if world.texcoords.is_some() {
-        shade_with::<E, SMOOTH, ENV, true>(world, bounce, paths, hits, shadows, escaped)
-    } else {
-        shade_with::<E, SMOOTH, ENV, false>(world, bounce, paths, hits, shadows, escaped)
+    path: &mut PathItem,
+    triangle: u32,
+    t: f32,
+) -> Vertex {
+    let mut vertex = Vertex::default();
+    let environment_selection = world.environment_selection;
+    let lights = &world.lights;
+    let d = |which| dim::at_bounce(bounce, which);
+
+    if triangle == NO_HIT {
+        path.alive = false;
+        vertex.missed = true;
+        return vertex;
     }
+    let ray_direction = path.direction;
+    let wo_world = -ray_direction;
+    let key = path.key;
+    let throughput = path.throughput;
+    let surface = world.surfaces[triangle as usize];
+    let material = world.materials[surface.material as usize];
+    let hit = hit_point(world.vertices(triangle), path.origin, ray_direction);
+    let bsdf = match (F::TEXTURES, material.texture, &world.texcoords) {
+        (true, Some(texture), Some(uvs)) => {
+            let [a, b, c] = uvs[triangle as usize];
+            let uv = hit.barycentric.x * a + hit.barycentric.y * b + hit.barycentric.z * c;
+            vertex.texture_lookup = true;
+            let texel = world.textures[texture as usize].bilinear(uv);
+            match material.bsdf {
+                Bsdf::Lambertian { reflectance } => Bsdf::Lambertian {
+                    reflectance: reflectance * texel,
+                },
+                Bsdf::Plastic {
+                    diffuse,
+                    specular,
+                    alpha,
+                } => Bsdf::Plastic {
+                    diffuse: diffuse * texel,
+                    specular,
+                    alpha,
+                },
+                other => other,
+            }
+        }
+        _ => material.bsdf,
+    };
+    let p = hit.position;
+
+    // Emission seen by this ray. Emitters are one-sided: they emit towards their
+    // counter-clockwise normal.
+    let front = ray_direction.dot(surface.normal) < 0.0;
+    if front && material.is_emissive() {
+        let prev_pdf = path.prev_pdf;
+        let weight = if bounce == 0 || prev_pdf == 0.0 || !E::NEE {
+            1.0
+        } else if E::MIS {
+            let distance = t;
+            let light_pdf =
+                surface.emitter_pdf * distance * distance / wo_world.dot(surface.normal);
+            power_heuristic(prev_pdf, light_pdf)
+        } else {
+            0.0
+        };
+        if weight > 0.0 {
+            path.radiance += throughput * material.emission * weight;
+        }
+    }
+
+    // The shading frame. Reflectors shade on the side the ray arrived from; a dielectric
+    // keeps its outside (counter-clockwise) normal, so wo.z < 0 means "inside".
+    let geometric = if bsdf.is_two_sided_reflector_among::<F>() && !front {
+        -surface.normal
+    } else {
+        surface.normal
+    };
+    let normal = if F::SMOOTH {
+        let n = world.shading_normals.as_ref().map_or(geometric, |all| {
+            let [n0, n1, n2] = all[triangle as usize];
+            (hit.barycentric.x * n0 + hit.barycentric.y * n1 + hit.barycentric.z * n2)
+                .normalize_or_zero()
+        });
+        if n.dot(geometric) < 0.0 { -n } else { n }
+    } else {
+        geometric
+    };
+    let (tangent, bitangent) = orthonormal_basis(normal);
+    let to_local = |v: Vec3| Vec3::new(v.dot(tangent), v.dot(bitangent), v.dot(normal));
+    let wo = to_local(wo_world);
+
+    // Contribution from the light source: x' with density pdf_area per unit area, which
+    // dω = cos θ' dA / |x' − p|² turns into light_pdf per solid angle.
+    if E::NEE && !bsdf.is_delta_among::<F>() {
+        let u_select = uniform(key, d(dim::LIGHT_SELECT));
+        let u_point = Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V)));
+        let light = if F::ENVIRONMENT && (u_select < environment_selection || lights.is_empty()) {
+            world.environment.as_ref().map(|environment| {
+                let s = environment.sample(u_point);
+                LightPoint {
+                    direction: s.direction,
+                    radiance: s.radiance,
+                    pdf: s.pdf * environment_selection,
+                    target: None,
+                }
+            })
+        } else {
+            let u = if F::ENVIRONMENT {
+                (u_select - environment_selection) / (1.0 - environment_selection)
+            } else {
+                u_select
+            };
+            let l = lights.sample(u.min(1.0 - f32::EPSILON), u_point);
+            let to_light = l.position - p;
+            let distance_sq = to_light.length_squared();
+            let direction = to_light / distance_sq.sqrt();
+            let cos_theta_light = -l.normal.dot(direction);
+            (cos_theta_light > 0.0 && distance_sq > 0.0).then(|| LightPoint {
+                direction,
+                radiance: l.emission,
+                pdf: l.pdf_area * (1.0 - environment_selection) * distance_sq / cos_theta_light,
+                target: Some((l.point, l.normal)),
+            })
+        };
+        if let Some(light) = light.filter(|l| l.pdf > 0.0 && geometric.dot(l.direction) > 0.0) {
+            let wi = to_local(light.direction);
+            let f_cos = bsdf.eval_among::<F>(wo, wi);
+            if f_cos.max_element() > 0.0 {
+                let weight = if E::MIS {
+                    power_heuristic(light.pdf, bsdf.pdf_among::<F>(wo, wi))
+                } else {
+                    1.0
+                };
+                let contribution = throughput * f_cos * light.radiance * (weight / light.pdf);
+                if contribution.max_element() > 0.0 {
+                    let origin = offset_origin(&hit, geometric, light.direction);
+                    let (direction, distance) = match light.target {
+                        // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing
+                        // ray aimed at a point exactly on the emitter's plane would
+                        // otherwise cross that plane within rounding of the point and
+                        // be counted as blocked.
+                        Some((point, normal)) => {
+                            let span = offset_origin(&point, normal, -light.direction) - origin;
+                            let length = span.length();
+                            (span / length, length * (1.0 - SHADOW_EPSILON))
+                        }
+                        None => (light.direction, f32::INFINITY),
+                    };
+                    vertex.shadow = Some(ShadowItem {
+                        origin,
+                        direction,
+                        distance,
+                        contribution,
+                        path: 0,
+                    });
+                }
+            }
+        }
+    }
+
+    // Contribution from other reflectors: one continuation direction.
+    let u = Vec2::new(
+        uniform(key, d(dim::DIRECTION_U)),
+        uniform(key, d(dim::DIRECTION_V)),
+    );
+    vertex.dielectric =
+        kinds::has(F::KINDS, kinds::DIELECTRIC) && matches!(bsdf, Bsdf::Dielectric { .. });
+    let sample = if E::UNIFORM_HEMISPHERE && !bsdf.is_delta_among::<F>() {
+        let mut wi = uniform_hemisphere(u);
+        if wo.z < 0.0 {
+            wi.z = -wi.z;
+        }
+        let weight = bsdf.eval_among::<F>(wo, wi) / UNIFORM_HEMISPHERE_PDF;
+        Some(BsdfSample {
+            wi,
+            weight,
+            pdf: UNIFORM_HEMISPHERE_PDF,
+            delta: false,
+        })
+    } else {
+        bsdf.sample_among::<F>(wo, u, uniform(key, d(dim::LOBE)))
+    };
+    let Some(sample) = sample.filter(|s| s.weight.max_element() > 0.0) else {
+        path.alive = false;
+        return vertex;
+    };
+    let next = tangent * sample.wi.x + bitangent * sample.wi.y + normal * sample.wi.z;
+    if F::SMOOTH {
+        // With shading normals a lobe can point to the wrong side of the true surface
+        // (a reflection below it, a refraction that does not cross it): end such paths
+        // rather than leak light through the surface.
+        let reflected = sample.wi.z * wo.z > 0.0;
+        if (geometric.dot(next) * geometric.dot(wo_world) > 0.0) != reflected {
+            path.alive = false;
+            return vertex;
+        }
+    }
+    path.throughput = throughput * sample.weight;
+    path.prev_pdf = if sample.delta { 0.0 } else { sample.pdf };
+    path.origin = offset_origin(&hit, geometric, next);
+    path.direction = next;
+
+    vertex
 }
 
 /// A light sample as NEE uses it: where it is, what it sends, and how likely it was.
@@ -111,225 +326,4 @@ struct LightPoint {
     pdf: f32,
     /// The point and normal on an emitting triangle; `None` for the environment (infinitely far).
     target: Option<(SurfacePoint, Vec3)>,
-}
-
-fn shade_with<E: Estimator, const SMOOTH: bool, const ENV: bool, const TEX: bool>(
-    world: &World,
-    bounce: u32,
-    paths: &mut PathQueue,
-    hits: &HitQueue,
-    shadows: &mut ShadowQueue,
-    escaped: &mut EscapedQueue,
-) -> ShadeCounts {
-    shadows.clear();
-    escaped.clear();
-    let mut missed = 0;
-    let mut texture_lookups = 0;
-    let mut dielectric_events = 0;
-    let environment_selection = world.environment_selection;
-    let lights = &world.lights;
-    let d = |which| dim::at_bounce(bounce, which);
-
-    for i in 0..paths.len() {
-        let triangle = hits.triangle[i];
-        if triangle == NO_HIT {
-            paths.alive[i] = false;
-            missed += 1;
-            if ENV {
-                escaped.push(EscapedItem { path: i as u32 });
-            }
-            continue;
-        }
-        let ray_direction = paths.direction[i];
-        let wo_world = -ray_direction;
-        let key = paths.key[i];
-        let throughput = paths.throughput[i];
-        let surface = world.surfaces[triangle as usize];
-        let material = world.materials[surface.material as usize];
-        let hit = hit_point(world.vertices(triangle), paths.origin[i], ray_direction);
-        let bsdf = match (TEX, material.texture, &world.texcoords) {
-            (true, Some(texture), Some(uvs)) => {
-                let [a, b, c] = uvs[triangle as usize];
-                let uv = hit.barycentric.x * a + hit.barycentric.y * b + hit.barycentric.z * c;
-                texture_lookups += 1;
-                let texel = world.textures[texture as usize].bilinear(uv);
-                match material.bsdf {
-                    Bsdf::Lambertian { reflectance } => Bsdf::Lambertian {
-                        reflectance: reflectance * texel,
-                    },
-                    Bsdf::Plastic {
-                        diffuse,
-                        specular,
-                        alpha,
-                    } => Bsdf::Plastic {
-                        diffuse: diffuse * texel,
-                        specular,
-                        alpha,
-                    },
-                    other => other,
-                }
-            }
-            _ => material.bsdf,
-        };
-        let p = hit.position;
-
-        // Emission seen by this ray. Emitters are one-sided: they emit towards their
-        // counter-clockwise normal.
-        let front = ray_direction.dot(surface.normal) < 0.0;
-        if front && material.is_emissive() {
-            let prev_pdf = paths.prev_pdf[i];
-            let weight = if bounce == 0 || prev_pdf == 0.0 || !E::NEE {
-                1.0
-            } else if E::MIS {
-                let distance = hits.t[i];
-                let light_pdf =
-                    surface.emitter_pdf * distance * distance / wo_world.dot(surface.normal);
-                power_heuristic(prev_pdf, light_pdf)
-            } else {
-                0.0
-            };
-            if weight > 0.0 {
-                paths.radiance[i] += throughput * material.emission * weight;
-            }
-        }
-
-        // The shading frame. Reflectors shade on the side the ray arrived from; a dielectric
-        // keeps its outside (counter-clockwise) normal, so wo.z < 0 means "inside".
-        let geometric = if bsdf.is_two_sided_reflector() && !front {
-            -surface.normal
-        } else {
-            surface.normal
-        };
-        let normal = if SMOOTH {
-            let n = world.shading_normals.as_ref().map_or(geometric, |all| {
-                let [n0, n1, n2] = all[triangle as usize];
-                (hit.barycentric.x * n0 + hit.barycentric.y * n1 + hit.barycentric.z * n2)
-                    .normalize_or_zero()
-            });
-            if n.dot(geometric) < 0.0 { -n } else { n }
-        } else {
-            geometric
-        };
-        let (tangent, bitangent) = orthonormal_basis(normal);
-        let to_local = |v: Vec3| Vec3::new(v.dot(tangent), v.dot(bitangent), v.dot(normal));
-        let wo = to_local(wo_world);
-
-        // Contribution from the light source: x' with density pdf_area per unit area, which
-        // dω = cos θ' dA / |x' − p|² turns into light_pdf per solid angle.
-        if E::NEE && !bsdf.is_delta() {
-            let u_select = uniform(key, d(dim::LIGHT_SELECT));
-            let u_point = Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V)));
-            let light = if ENV && (u_select < environment_selection || lights.is_empty()) {
-                world.environment.as_ref().map(|environment| {
-                    let s = environment.sample(u_point);
-                    LightPoint {
-                        direction: s.direction,
-                        radiance: s.radiance,
-                        pdf: s.pdf * environment_selection,
-                        target: None,
-                    }
-                })
-            } else {
-                let u = if ENV {
-                    (u_select - environment_selection) / (1.0 - environment_selection)
-                } else {
-                    u_select
-                };
-                let l = lights.sample(u.min(1.0 - f32::EPSILON), u_point);
-                let to_light = l.position - p;
-                let distance_sq = to_light.length_squared();
-                let direction = to_light / distance_sq.sqrt();
-                let cos_theta_light = -l.normal.dot(direction);
-                (cos_theta_light > 0.0 && distance_sq > 0.0).then(|| LightPoint {
-                    direction,
-                    radiance: l.emission,
-                    pdf: l.pdf_area * (1.0 - environment_selection) * distance_sq / cos_theta_light,
-                    target: Some((l.point, l.normal)),
-                })
-            };
-            if let Some(light) = light.filter(|l| l.pdf > 0.0 && geometric.dot(l.direction) > 0.0) {
-                let wi = to_local(light.direction);
-                let f_cos = bsdf.eval(wo, wi);
-                if f_cos.max_element() > 0.0 {
-                    let weight = if E::MIS {
-                        power_heuristic(light.pdf, bsdf.pdf(wo, wi))
-                    } else {
-                        1.0
-                    };
-                    let contribution = throughput * f_cos * light.radiance * (weight / light.pdf);
-                    if contribution.max_element() > 0.0 {
-                        let origin = offset_origin(&hit, geometric, light.direction);
-                        let (direction, distance) = match light.target {
-                            // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing
-                            // ray aimed at a point exactly on the emitter's plane would
-                            // otherwise cross that plane within rounding of the point and
-                            // be counted as blocked.
-                            Some((point, normal)) => {
-                                let span = offset_origin(&point, normal, -light.direction) - origin;
-                                let length = span.length();
-                                (span / length, length * (1.0 - SHADOW_EPSILON))
-                            }
-                            None => (light.direction, f32::INFINITY),
-                        };
-                        shadows.push(ShadowItem {
-                            origin,
-                            direction,
-                            distance,
-                            contribution,
-                            path: i as u32,
-                        });
-                    }
-                }
-            }
-        }
-
-        // Contribution from other reflectors: one continuation direction.
-        let u = Vec2::new(
-            uniform(key, d(dim::DIRECTION_U)),
-            uniform(key, d(dim::DIRECTION_V)),
-        );
-        if matches!(bsdf, Bsdf::Dielectric { .. }) {
-            dielectric_events += 1;
-        }
-        let sample = if E::UNIFORM_HEMISPHERE && !bsdf.is_delta() {
-            let mut wi = uniform_hemisphere(u);
-            if wo.z < 0.0 {
-                wi.z = -wi.z;
-            }
-            let weight = bsdf.eval(wo, wi) / UNIFORM_HEMISPHERE_PDF;
-            Some(BsdfSample {
-                wi,
-                weight,
-                pdf: UNIFORM_HEMISPHERE_PDF,
-                delta: false,
-            })
-        } else {
-            bsdf.sample(wo, u, uniform(key, d(dim::LOBE)))
-        };
-        let Some(sample) = sample.filter(|s| s.weight.max_element() > 0.0) else {
-            paths.alive[i] = false;
-            continue;
-        };
-        let next = tangent * sample.wi.x + bitangent * sample.wi.y + normal * sample.wi.z;
-        if SMOOTH {
-            // With shading normals a lobe can point to the wrong side of the true surface
-            // (a reflection below it, a refraction that does not cross it): end such paths
-            // rather than leak light through the surface.
-            let reflected = sample.wi.z * wo.z > 0.0;
-            if (geometric.dot(next) * geometric.dot(wo_world) > 0.0) != reflected {
-                paths.alive[i] = false;
-                continue;
-            }
-        }
-        paths.throughput[i] = throughput * sample.weight;
-        paths.prev_pdf[i] = if sample.delta { 0.0 } else { sample.pdf };
-        paths.origin[i] = offset_origin(&hit, geometric, next);
-        paths.direction[i] = next;
-    }
-    ShadeCounts {
-        missed,
-        shadow_rays: shadows.len(),
-        texture_lookups,
-        dielectric_events,
-    }
 }

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use glam::Vec3;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use wavepath::film::Film;
 use wavepath::pipeline::{RenderOutput, RenderSettings, render};
 use wavepath_stages::camera::Camera;
@@ -199,4 +199,41 @@ pub fn render_scene(
     render(&prepared.world, &prepared.settings, |_| {})
         .expect("renders")
         .film
+}
+
+/// A `w` × `h` 8-bit sRGB PNG, every texel `rgb`.
+pub fn write_png(path: &Path, w: u32, h: u32, rgb: [u8; 3]) {
+    let file = std::fs::File::create(path).expect("create");
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().expect("header");
+    writer
+        .write_image_data(&rgb.repeat((w * h) as usize))
+        .expect("data");
+}
+
+/// A textured floor (2 triangles with texture coordinates) under a constant environment.
+pub fn textured_floor(dir: &Path, kd: [f32; 3], texel: [u8; 3]) {
+    write_png(&dir.join("tex.png"), 4, 4, texel);
+    std::fs::write(
+        dir.join("floor.mtl"),
+        format!(
+            "newmtl t\nKd {} {} {}\nmap_Kd tex.png\n",
+            kd[0], kd[1], kd[2]
+        ),
+    )
+    .expect("write");
+    std::fs::write(
+        dir.join("floor.obj"),
+        "mtllib floor.mtl\nv -1000 0 -1000\nv 1000 0 -1000\nv 1000 0 1000\nv -1000 0 1000\n\
+         vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl t\nf 1/1 4/4 3/3\nf 1/1 3/3 2/2\n",
+    )
+    .expect("write");
+    std::fs::write(
+        dir.join("scene.toml"),
+        "[camera]\norigin = [0, 1, 0]\ntarget = [0, 0, 0.001]\nup = [0, 0, 1]\nvfov = 30\n[film]\nwidth = 16\nheight = 16\n\
+         [environment]\nradiance = [1, 1, 1]\n[[mesh]]\nobj = \"floor.obj\"\n",
+    )
+    .expect("write");
 }

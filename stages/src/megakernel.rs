@@ -1,0 +1,87 @@
+//! The per-path loop (a "megakernel"): each path traced from the camera to its end before
+//! the next one starts, with the very functions the stages run per item.
+//!
+//! It is not how wavepath renders. It exists to keep the wavefront honest: DESIGN.md's
+//! lesson is that a CPU wavefront easily loses to this loop, so `--pipeline megakernel`
+//! measures the difference on the same machine, and because both pipelines make the same
+//! calls in the same order per path, on the same random numbers, they must produce the
+//! same bits — a test oracle for the stage plumbing (queues, compaction, slots).
+
+use crate::compact::survives_roulette;
+use crate::escape::escaped_radiance;
+use crate::estimator::Estimator;
+use crate::features::FeatureSet;
+use crate::film::Tile;
+use crate::generate::camera_path;
+use crate::shade::shade_vertex;
+use crate::world::World;
+use glam::Vec3;
+
+/// What the per-path loop did: the counts the stages report about themselves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PathLoopCounts {
+    /// Closest-hit rays traced.
+    pub closest_rays: usize,
+    /// Shadow rays traced.
+    pub shadow_rays: usize,
+    /// Shadow rays that reached their light.
+    pub unblocked: usize,
+    /// Closest-hit rays that left the scene.
+    pub missed: usize,
+    /// Texture lookups.
+    pub texture_lookups: usize,
+    /// Scattering events at dielectric surfaces.
+    pub dielectric_events: usize,
+}
+
+/// Traces the batch the generate stage would make from (`tile`, `first_sample`,
+/// `samples`, `seed`), one path at a time, writing each path's radiance to
+/// `finished[slot]` exactly as the wavefront's compact stage does.
+pub fn trace_paths<E: Estimator, F: FeatureSet>(
+    world: &World,
+    tile: Tile,
+    first_sample: u32,
+    samples: u32,
+    seed: u64,
+    max_depth: u32,
+    finished: &mut [Vec3],
+) -> PathLoopCounts {
+    let mut counts = PathLoopCounts::default();
+    let n = tile.pixels() * samples as usize;
+    for (slot, radiance) in finished.iter_mut().enumerate().take(n) {
+        let mut path = camera_path(&world.camera, tile, first_sample, seed, slot);
+        let mut bounce = 0;
+        loop {
+            let (t, triangle) = world.closest_hit(path.origin, path.direction);
+            counts.closest_rays += 1;
+            let vertex = shade_vertex::<E, F>(world, bounce, &mut path, triangle, t);
+            counts.texture_lookups += usize::from(vertex.texture_lookup);
+            counts.dielectric_events += usize::from(vertex.dielectric);
+            if vertex.missed {
+                counts.missed += 1;
+                if F::ENVIRONMENT {
+                    let (d, pdf, throughput) = (path.direction, path.prev_pdf, path.throughput);
+                    if let Some(gained) = escaped_radiance::<E>(world, bounce, d, pdf, throughput) {
+                        path.radiance += gained;
+                    }
+                }
+            }
+            if let Some(shadow) = vertex.shadow {
+                counts.shadow_rays += 1;
+                if !world.occluded(shadow.origin, shadow.direction, shadow.distance) {
+                    path.radiance += shadow.contribution;
+                    counts.unblocked += 1;
+                }
+            }
+            let goes_on = path.alive
+                && bounce + 1 < max_depth
+                && survives_roulette::<E>(bounce, path.key, &mut path.throughput);
+            if !goes_on {
+                break;
+            }
+            bounce += 1;
+        }
+        *radiance = path.radiance;
+    }
+    counts
+}

@@ -1,0 +1,127 @@
+//! The per-path loop (`--pipeline megakernel`) and the general kernels (`--no-specialize`)
+//! are oracles for the wavefront: each makes the same calls per path on the same random
+//! numbers, so the films must be equal bit for bit, for every estimator and every feature
+//! set (diffuse only; glass, metal and vertex normals; an environment; textures).
+
+mod common;
+
+use common::{row_major_sums, scene_path, textured_floor};
+use glam::Vec3;
+use std::path::Path;
+use wavepath::pipeline::{PipelineKind, render};
+use wavepath::procedural::{ObjOptions, icosphere, write_obj};
+use wavepath::render::{Overrides, prepare};
+use wavepath_stages::bsdf::kinds;
+use wavepath_stages::estimator::EstimatorKind;
+use wavepath_stages::features::SceneFeatures;
+
+type Sums = Vec<([f64; 3], [f64; 3], u32)>;
+
+fn render_with(
+    scene: &Path,
+    estimator: EstimatorKind,
+    pipeline: PipelineKind,
+    specialize: bool,
+    max_depth: Option<u32>,
+) -> (Sums, SceneFeatures) {
+    let overrides = Overrides {
+        spp: Some(3),
+        width: Some(20),
+        height: Some(16),
+        threads: Some(2),
+        estimator: Some(estimator),
+        pipeline: Some(pipeline),
+        specialize: Some(specialize),
+        max_depth,
+        ..Default::default()
+    };
+    let prepared = prepare(scene, &overrides, |_| {}).expect("scene loads");
+    let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
+    (
+        row_major_sums(&out.film),
+        SceneFeatures::of(&prepared.world),
+    )
+}
+
+/// Renders `scene` every way and checks that all films equal the specialised wavefront's.
+fn assert_pipelines_agree(scene: &Path, max_depth: Option<u32>) -> SceneFeatures {
+    let mut features = None;
+    for estimator in EstimatorKind::ALL {
+        let (wavefront, f) =
+            render_with(scene, estimator, PipelineKind::Wavefront, true, max_depth);
+        features = Some(f);
+        for (pipeline, specialize) in [
+            (PipelineKind::Wavefront, false),
+            (PipelineKind::Megakernel, true),
+            (PipelineKind::Megakernel, false),
+        ] {
+            let (other, _) = render_with(scene, estimator, pipeline, specialize, max_depth);
+            assert!(
+                other == wavefront,
+                "{} with {} (specialised: {specialize}) differs from the wavefront on {}",
+                estimator.name(),
+                pipeline.name(),
+                scene.display()
+            );
+        }
+    }
+    features.expect("at least one estimator")
+}
+
+#[test]
+fn megakernel_and_general_kernels_match_the_wavefront_on_the_diffuse_cornell_box() {
+    let features = assert_pipelines_agree(&scene_path("cornell-box/scene.toml"), None);
+    assert_eq!(features.kind_mask(), kinds::LAMBERTIAN);
+}
+
+#[test]
+fn megakernel_and_general_kernels_match_the_wavefront_with_glass_and_metal() {
+    let features = assert_pipelines_agree(&scene_path("cornell-box-glossy/scene.toml"), None);
+    assert!(kinds::has(features.kinds, kinds::DIELECTRIC));
+    assert!(kinds::has(features.kinds, kinds::CONDUCTOR));
+    assert_eq!(features.kind_mask(), kinds::ALL);
+}
+
+/// The glossy box with its glass sphere smooth-shaded from vertex normals.
+#[test]
+fn megakernel_and_general_kernels_match_the_wavefront_with_vertex_normals() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let source = scene_path("cornell-box-glossy");
+    for file in ["scene.toml", "cbox-glossy.obj", "cornell-box-glossy.mtl"] {
+        std::fs::copy(source.join(file), dir.path().join(file)).expect("copy");
+    }
+    let centre = Vec3::new(-0.42, -0.69, 0.5);
+    let sphere: Vec<[Vec3; 3]> = icosphere(2)
+        .into_iter()
+        .map(|t| t.map(|p| centre + 0.3 * p))
+        .collect();
+    let options = ObjOptions {
+        mtllib: Some("cornell-box-glossy.mtl".into()),
+        material: Some("glass".into()),
+        smooth_about: Some(centre),
+    };
+    let mut obj = Vec::new();
+    write_obj(&sphere, &options, &mut obj).expect("OBJ");
+    std::fs::write(dir.path().join("sphere.obj"), obj).expect("write");
+    let features = assert_pipelines_agree(&dir.path().join("scene.toml"), None);
+    assert!(features.smooth);
+}
+
+#[test]
+fn megakernel_and_general_kernels_match_the_wavefront_under_an_environment() {
+    let features = assert_pipelines_agree(&scene_path("furnace-sphere/scene.toml"), None);
+    assert!(features.environment);
+}
+
+#[test]
+fn megakernel_and_general_kernels_match_the_wavefront_with_textures() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    textured_floor(dir.path(), [0.9, 0.5, 1.0], [128, 64, 200]);
+    let features = assert_pipelines_agree(&dir.path().join("scene.toml"), None);
+    assert!(features.textures && features.environment);
+}
+
+#[test]
+fn megakernel_matches_the_wavefront_with_a_depth_cap() {
+    assert_pipelines_agree(&scene_path("cornell-box/scene.toml"), Some(2));
+}
