@@ -12,5 +12,6 @@ pub mod image;
 pub mod pipeline;
 pub mod procedural;
 pub mod profile;
+pub mod raybench;
 pub mod render;
 pub mod scene;

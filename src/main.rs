@@ -35,12 +35,68 @@ enum Command {
     /// same bytes).
     #[command(subcommand)]
     Gen(GenCommand),
+    /// Measure raw ray throughput of the intersect and occlude stages on fixed ray sets
+    /// (camera, incoherent, shadow rays; see BENCHMARKS.md), one JSON line per set and
+    /// thread count. `--write-rays DIR` saves the triangles and rays so that a peer
+    /// (`benches/embree_rays.py`) traces exactly the same ones.
+    Rays(RaysArgs),
+}
+
+#[derive(clap::Args)]
+struct RaysArgs {
+    /// The scene (a scene.toml or an .obj): its triangles, camera and emitters.
+    scene: PathBuf,
+    /// Rays per set.
+    #[arg(long, default_value_t = 1 << 20)]
+    rays: usize,
+    /// Timed repetitions per set; the best and the median are reported.
+    #[arg(long, default_value_t = 5)]
+    reps: usize,
+    /// Thread counts to measure, as N,M,...
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    threads: Vec<usize>,
+    /// Seed of the ray sets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// BVH layout.
+    #[arg(long, value_enum, default_value_t = BvhArg::Wide)]
+    bvh: BvhArg,
+    /// Also write the triangles and ray sets as little-endian f32 files into this folder.
+    #[arg(long, value_name = "DIR")]
+    write_rays: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
 enum GenCommand {
     /// A geodesic sphere: the icosahedron subdivided LEVELS times (20·4^LEVELS triangles).
     Icosphere(IcosphereArgs),
+    /// A UV sphere with a displaced radius, 2·U·(V−1) triangles: with the defaults the
+    /// 1,046,528-triangle mesh of scenes/bigmesh (and of the Embree peer script).
+    DisplacedSphere(DisplacedSphereArgs),
+}
+
+#[derive(clap::Args)]
+struct DisplacedSphereArgs {
+    /// Segments around the axis.
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(3..=1 << 14))]
+    u: u32,
+    /// Rings from pole to pole.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(3..=1 << 14))]
+    v: u32,
+    /// Radius before displacement.
+    #[arg(long, default_value_t = 0.3)]
+    radius: f32,
+    /// Centre, as X,Y,Z.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.25,0.45,0.25",
+        allow_negative_numbers = true
+    )]
+    center: Vec<f32>,
+    /// Output OBJ file.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -167,6 +223,22 @@ enum BvhArg {
     Binary,
 }
 
+impl BvhArg {
+    fn name(self) -> &'static str {
+        match self {
+            BvhArg::Wide => "wide",
+            BvhArg::Binary => "binary",
+        }
+    }
+}
+
+fn bvh_kind(arg: BvhArg) -> BvhKind {
+    match arg {
+        BvhArg::Wide => BvhKind::Wide,
+        BvhArg::Binary => BvhKind::Binary,
+    }
+}
+
 fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
@@ -182,6 +254,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Render(args) => render_command(args),
         Command::Compare(args) => compare_command(args),
         Command::Gen(GenCommand::Icosphere(args)) => icosphere_command(args),
+        Command::Gen(GenCommand::DisplacedSphere(args)) => displaced_sphere_command(args),
+        Command::Rays(args) => rays_command(args),
     }
 }
 
@@ -200,10 +274,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
         }),
         max_depth: args.max_depth,
         batch_paths: args.batch,
-        bvh: Some(match args.bvh {
-            BvhArg::Wide => BvhKind::Wide,
-            BvhArg::Binary => BvhKind::Binary,
-        }),
+        bvh: Some(bvh_kind(args.bvh)),
         pipeline: Some(match args.pipeline {
             PipelineArg::Wavefront => PipelineKind::Wavefront,
             PipelineArg::Megakernel => PipelineKind::Megakernel,
@@ -289,6 +360,10 @@ fn render_command(args: RenderArgs) -> Result<()> {
         "texture_lookups": output.profile.texture_lookups,
         "dielectric_events": output.profile.dielectric_events,
         "nan_or_inf_dropped": output.film.dropped(),
+        "path_state_bytes": wavepath_stages::queue::PathQueue::ITEM_BYTES,
+        "queue_bytes_per_path": wavepath::pipeline::queue_bytes_per_path(
+            prepared.world.environment.is_some()
+        ),
     });
     if let Some(reference) = &reference {
         let all = compare(&image, reference)?;
@@ -314,13 +389,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
 }
 
 fn icosphere_command(args: IcosphereArgs) -> Result<()> {
-    if args.center.len() != 3 {
-        bail!("--center takes three numbers, X,Y,Z");
-    }
-    let centre = glam::Vec3::from_slice(&args.center);
-    if !(args.radius.is_finite() && args.radius > 0.0 && centre.is_finite()) {
-        bail!("--radius must be positive and --center finite");
-    }
+    let centre = centre_arg(&args.center, args.radius)?;
     let triangles: Vec<[glam::Vec3; 3]> = wavepath::procedural::icosphere(args.levels)
         .into_iter()
         .map(|t| t.map(|p| centre + args.radius * p))
@@ -330,17 +399,91 @@ fn icosphere_command(args: IcosphereArgs) -> Result<()> {
         material: args.material,
         smooth_about: args.smooth.then_some(centre),
     };
-    let file = std::fs::File::create(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    write_mesh(&triangles, &options, &args.out)
+}
+
+fn displaced_sphere_command(args: DisplacedSphereArgs) -> Result<()> {
+    let centre = centre_arg(&args.center, args.radius)?;
+    let triangles = wavepath::procedural::displaced_sphere(args.u, args.v, centre, args.radius);
+    write_mesh(&triangles, &Default::default(), &args.out)
+}
+
+/// `--center` and `--radius` of a generated sphere, checked.
+fn centre_arg(center: &[f32], radius: f32) -> Result<glam::Vec3> {
+    if center.len() != 3 {
+        bail!("--center takes three numbers, X,Y,Z");
+    }
+    let centre = glam::Vec3::from_slice(center);
+    if !(radius.is_finite() && radius > 0.0 && centre.is_finite()) {
+        bail!("--radius must be positive and --center finite");
+    }
+    Ok(centre)
+}
+
+fn write_mesh(
+    triangles: &[[glam::Vec3; 3]],
+    options: &wavepath::procedural::ObjOptions,
+    path: &Path,
+) -> Result<()> {
+    let file =
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
     let mut out = std::io::BufWriter::new(file);
-    wavepath::procedural::write_obj(&triangles, &options, &mut out)
+    wavepath::procedural::write_obj(triangles, options, &mut out)
         .and_then(|()| std::io::Write::flush(&mut out))
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
-    eprintln!(
-        "wrote {} triangles to {}",
-        triangles.len(),
-        args.out.display()
-    );
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    eprintln!("wrote {} triangles to {}", triangles.len(), path.display());
+    Ok(())
+}
+
+fn rays_command(args: RaysArgs) -> Result<()> {
+    if args.reps == 0 || args.threads.contains(&0) {
+        bail!("--reps and --threads must be positive");
+    }
+    let overrides = Overrides {
+        bvh: Some(bvh_kind(args.bvh)),
+        ..Default::default()
+    };
+    let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
+    let world = &prepared.world;
+    let sets = wavepath::raybench::ray_sets(world, args.rays, args.seed)?;
+    if let Some(dir) = &args.write_rays {
+        wavepath::raybench::write_rays(dir, world, &sets)?;
+    }
+    for set in &sets {
+        for &threads in &args.threads {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .context("cannot start the worker threads")?;
+            let _warm_up = wavepath::raybench::trace(world, set, &pool);
+            let runs: Vec<(f64, usize)> = (0..args.reps)
+                .map(|_| wavepath::raybench::trace(world, set, &pool))
+                .collect();
+            let mut seconds: Vec<f64> = runs.iter().map(|r| r.0).collect();
+            seconds.sort_by(f64::total_cmp);
+            let (best, median) = (seconds[0], seconds[seconds.len() / 2]);
+            let n = set.origins.len();
+            println!(
+                "{}",
+                serde_json::json!({
+                    "tracer": "wavepath",
+                    "mesh": prepared.scene.name,
+                    "triangles": world.triangles.len(),
+                    "build_s": world.build_time.as_secs_f64(),
+                    "bvh": args.bvh.name(),
+                    "rays": set.name,
+                    "query": set.query.name(),
+                    "threads": threads,
+                    "n": n,
+                    "best_s": best,
+                    "median_s": median,
+                    "mrays_s": n as f64 / best / 1e6,
+                    "median_mrays_s": n as f64 / median / 1e6,
+                    "hit_or_occluded_frac": runs[0].1 as f64 / n as f64,
+                })
+            );
+        }
+    }
     Ok(())
 }
 

@@ -139,7 +139,8 @@ struct Scratch {
     shadows: ShadowQueue,
     /// Sized 0 when the scene has no environment: the escape stage does not exist then.
     escaped: EscapedQueue,
-    finished: Vec<Vec3>,
+    /// The batch's sample-radiance buffer: one entry per path slot.
+    radiance: Vec<Vec3>,
     profile: Profile,
 }
 
@@ -150,10 +151,24 @@ impl Scratch {
             hits: HitQueue::with_capacity(capacity),
             shadows: ShadowQueue::with_capacity(capacity),
             escaped: EscapedQueue::with_capacity(if environment { capacity } else { 0 }),
-            finished: vec![Vec3::ZERO; capacity],
+            radiance: vec![Vec3::ZERO; capacity],
             profile: Profile::default(),
         }
     }
+}
+
+/// Bytes of queue state per in-flight path: the path itself, its hit, its shadow ray, its
+/// sample radiance, and its escaped-ray entry when the scene has an environment.
+pub fn queue_bytes_per_path(environment: bool) -> usize {
+    PathQueue::ITEM_BYTES
+        + HitQueue::ITEM_BYTES
+        + ShadowQueue::ITEM_BYTES
+        + std::mem::size_of::<Vec3>()
+        + if environment {
+            EscapedQueue::ITEM_BYTES
+        } else {
+            0
+        }
 }
 
 /// The batch shape for `settings`: (samples per pass, tile side in pixels).
@@ -303,7 +318,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
         hits,
         shadows,
         escaped,
-        finished,
+        radiance,
         profile,
     } = scratch;
     let t = Instant::now();
@@ -314,6 +329,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
         samples,
         settings.seed,
         paths,
+        radiance,
     );
     let batch = paths.len();
     profile.record(Stage::Generate, t, batch, batch);
@@ -327,7 +343,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
         profile.closest_rays += n as u64;
 
         let t = Instant::now();
-        let shaded = shade::<E, F>(world, bounce, paths, hits, shadows, escaped);
+        let shaded = shade::<E, F>(world, bounce, paths, hits, shadows, escaped, radiance);
         profile.record(Stage::Shade, t, n, shaded.shadow_rays);
         profile.missed_rays += shaded.missed as u64;
         profile.texture_lookups += shaded.texture_lookups as u64;
@@ -335,23 +351,23 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
 
         if world.environment.is_some() {
             let t = Instant::now();
-            let lit = escape::<E>(world, bounce, escaped, paths);
+            let lit = escape::<E>(world, bounce, escaped, paths, radiance);
             profile.record(Stage::Escape, t, escaped.len(), lit);
         }
 
         let t = Instant::now();
-        let unblocked = occlude(world, shadows, paths);
+        let unblocked = occlude(world, shadows, radiance);
         profile.record(Stage::Occlude, t, shaded.shadow_rays, unblocked);
         profile.shadow_rays += shaded.shadow_rays as u64;
 
         let t = Instant::now();
-        let counts = compact::<E>(bounce, settings.max_depth, paths, finished);
+        let counts = compact::<E>(bounce, settings.max_depth, paths);
         profile.record(Stage::Compact, t, n, counts.survived);
         bounce += 1;
     }
 
     let t = Instant::now();
-    accumulate(&finished[..batch], tile);
+    accumulate(&radiance[..batch], tile);
     profile.record(Stage::Accumulate, t, batch, batch);
 }
 
@@ -367,7 +383,7 @@ fn loop_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
         b.samples,
         b.settings.seed,
         b.settings.max_depth,
-        &mut b.scratch.finished,
+        &mut b.scratch.radiance,
     );
     let profile = &mut b.scratch.profile;
     profile.record(Stage::PathLoop, t, batch, batch);
@@ -378,6 +394,6 @@ fn loop_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     profile.dielectric_events += counts.dielectric_events as u64;
 
     let t = Instant::now();
-    accumulate(&b.scratch.finished[..batch], b.tile);
+    accumulate(&b.scratch.radiance[..batch], b.tile);
     profile.record(Stage::Accumulate, t, batch, batch);
 }

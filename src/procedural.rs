@@ -1,5 +1,6 @@
 //! Procedural meshes, generated reproducibly rather than shipped as opaque files: geodesic
-//! spheres for the test scenes and the glass sphere of `scenes/cornell-box-glossy/`.
+//! spheres for the test scenes and the glass sphere of `scenes/cornell-box-glossy/`, and the
+//! million-triangle displaced sphere of `scenes/bigmesh/` for the ray benchmarks.
 
 use glam::Vec3;
 use std::collections::HashMap;
@@ -73,6 +74,54 @@ pub fn icosphere(levels: u32) -> Vec<[Vec3; 3]> {
     tris
 }
 
+/// A closed UV sphere of `nu` segments around and `nv` rings from pole to pole, its radius
+/// displaced by a few sinusoids (so the BVH cannot exploit a perfect sphere), counter-clockwise
+/// seen from outside: 2·nu·(nv − 1) triangles. With the defaults of `wavepath gen
+/// displaced-sphere` (1024 × 512, centre (0.25, 0.45, 0.25), radius 0.3) it is the ~1M-triangle
+/// mesh that `../shared/peers/embree_rays.py --bigmesh` writes, triangle for triangle.
+pub fn displaced_sphere(nu: u32, nv: u32, centre: Vec3, radius: f32) -> Vec<[Vec3; 3]> {
+    use std::f64::consts::PI;
+    let (nu, nv) = (nu.max(3) as usize, nv.max(3) as usize);
+    let (c, r0) = (centre.as_dvec3(), f64::from(radius));
+    let mut vertices: Vec<Vec3> = Vec::with_capacity((nv - 1) * nu + 2);
+    for i in 1..nv {
+        let t = PI * i as f64 / nv as f64;
+        for j in 0..nu {
+            let p = 2.0 * PI * j as f64 / nu as f64;
+            let displacement = 0.05 * (10.0 * t).sin() * (14.0 * p).cos()
+                + 0.02 * (37.0 * t + 1.3).sin() * (29.0 * p).sin()
+                + 0.01 * (97.0 * t).sin() * (83.0 * p + 0.7).cos();
+            let r = r0 * (1.0 + displacement);
+            let offset = glam::DVec3::new(t.sin() * p.cos(), t.cos(), t.sin() * p.sin()) * r;
+            vertices.push((offset + c).as_vec3());
+        }
+    }
+    let (top, bottom) = (vertices.len(), vertices.len() + 1);
+    vertices.push((c + glam::DVec3::new(0.0, r0, 0.0)).as_vec3());
+    vertices.push((c - glam::DVec3::new(0.0, r0, 0.0)).as_vec3());
+    let at = |i: usize, j: usize| i * nu + j % nu;
+    let mut faces: Vec<[usize; 3]> = Vec::with_capacity(2 * nu * (nv - 1));
+    for j in 0..nu {
+        faces.push([top, at(0, j + 1), at(0, j)]);
+        faces.push([bottom, at(nv - 2, j), at(nv - 2, j + 1)]);
+    }
+    let quads: Vec<(usize, usize)> = (0..nv - 2)
+        .flat_map(|i| (0..nu).map(move |j| (i, j)))
+        .collect();
+    // All first halves of the quads, then all second halves: the peer script's order.
+    faces.extend(
+        quads
+            .iter()
+            .map(|&(i, j)| [at(i, j), at(i, j + 1), at(i + 1, j + 1)]),
+    );
+    faces.extend(
+        quads
+            .iter()
+            .map(|&(i, j)| [at(i, j), at(i + 1, j + 1), at(i + 1, j)]),
+    );
+    faces.into_iter().map(|f| f.map(|v| vertices[v])).collect()
+}
+
 /// How [`write_obj`] labels the mesh.
 #[derive(Clone, Debug, Default)]
 pub struct ObjOptions {
@@ -144,9 +193,21 @@ mod tests {
     fn icosphere_is_closed_with_outward_normals() {
         let tris = icosphere(2);
         assert_eq!(tris.len(), 320);
+        assert_closed_with_normals_out_of(&tris, Vec3::ZERO);
+    }
+
+    #[test]
+    fn displaced_sphere_is_closed_with_outward_normals() {
+        let centre = Vec3::new(0.25, 0.45, 0.25);
+        let tris = displaced_sphere(64, 32, centre, 0.3);
+        assert_eq!(tris.len(), 2 * 64 * 31);
+        assert_closed_with_normals_out_of(&tris, centre);
+    }
+
+    fn assert_closed_with_normals_out_of(tris: &[[Vec3; 3]], centre: Vec3) {
         // Closed: every edge is shared by exactly two faces, walked in opposite directions.
         let mut edges: HashMap<([u32; 3], [u32; 3]), i32> = HashMap::new();
-        for t in &tris {
+        for t in tris {
             for k in 0..3 {
                 let (a, b) = (
                     t[k].to_array().map(f32::to_bits),
@@ -159,7 +220,10 @@ mod tests {
                 );
             }
             let n = (t[1] - t[0]).cross(t[2] - t[0]);
-            assert!(n.dot(t[0] + t[1] + t[2]) > 0.0, "normal points out");
+            assert!(
+                n.dot(t[0] + t[1] + t[2] - 3.0 * centre) > 0.0,
+                "normal points out"
+            );
         }
         for (a, b) in edges.keys() {
             assert!(edges.contains_key(&(*b, *a)), "an edge with one face only");

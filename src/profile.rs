@@ -66,12 +66,14 @@ impl Stage {
             Stage::Generate => PathQueue::ITEM_BYTES,
             // Reads origin + direction, writes a hit.
             Stage::Intersect => 2 * V3 + HitQueue::ITEM_BYTES,
-            // Reads the hit and the path, writes the path's ray and throughput, and a shadow ray.
+            // Reads the hit and the path, writes the path back and a shadow ray, updates
+            // the sample radiance.
             Stage::Shade => {
-                HitQueue::ITEM_BYTES + PathQueue::ITEM_BYTES + 3 * V3 + ShadowQueue::ITEM_BYTES
+                HitQueue::ITEM_BYTES + 2 * PathQueue::ITEM_BYTES + ShadowQueue::ITEM_BYTES + 2 * V3
             }
-            // Reads an index, the path's direction, pdf and throughput, updates its radiance.
-            Stage::Escape => EscapedQueue::ITEM_BYTES + 2 * V3 + 4 + 2 * V3,
+            // Reads an index, the path's direction, pdf, throughput and slot, updates its
+            // sample radiance.
+            Stage::Escape => EscapedQueue::ITEM_BYTES + 2 * V3 + 4 + 4 + 2 * V3,
             // Reads a shadow ray, updates a radiance.
             Stage::Occlude => ShadowQueue::ITEM_BYTES + 2 * V3,
             // Reads a path, writes it (survivor) or its radiance (ended).
@@ -140,6 +142,26 @@ impl Profile {
         self.dielectric_events += other.dielectric_events;
     }
 
+    /// Timed stage calls, each costing one [`Instant`] pair.
+    pub fn timed_calls(&self) -> u64 {
+        self.stages.iter().map(|s| s.calls).sum()
+    }
+
+    /// Share of the workers' time spent reading the clock for this profile: timed calls ×
+    /// the measured cost of one `Instant::now` + `elapsed` pair, over the render's
+    /// worker-seconds.
+    pub fn timing_overhead(&self, render_seconds: f64, threads: usize) -> f64 {
+        self.timed_calls() as f64 * timer_pair_seconds()
+            / (render_seconds * threads.max(1) as f64).max(1e-12)
+    }
+
+    /// Share of the render's wall time the stage timings account for (worker-seconds
+    /// divided by threads).
+    pub fn covered_fraction(&self, render_seconds: f64, threads: usize) -> f64 {
+        let nanos: u64 = self.stages.iter().map(|s| s.nanos).sum();
+        nanos as f64 * 1e-9 / threads.max(1) as f64 / render_seconds.max(1e-12)
+    }
+
     /// The stage's record.
     pub fn get(&self, stage: Stage) -> &StageStat {
         &self.stages[stage as usize]
@@ -184,6 +206,8 @@ impl Profile {
             "missed_rays": self.missed_rays,
             "texture_lookups": self.texture_lookups,
             "dielectric_events": self.dielectric_events,
+            "stage_seconds_fraction": self.covered_fraction(render_seconds, threads),
+            "timing_overhead_fraction": self.timing_overhead(render_seconds, threads),
             "mpaths_per_second": paths as f64 / render_seconds.max(1e-12) * 1e-6,
             "mrays_per_second": rays as f64 / render_seconds.max(1e-12) * 1e-6,
         })
@@ -195,7 +219,6 @@ impl Profile {
             "{:<11} {:>8} {:>13} {:>13} {:>9} {:>6} {:>11} {:>7}\n",
             "stage", "calls", "items in", "items out", "seconds", "%", "Mitems/s", "B/item"
         );
-        let mut covered = 0.0;
         for stage in Stage::ALL {
             let s = self.get(stage);
             if s.calls == 0 {
@@ -203,7 +226,6 @@ impl Profile {
                 continue;
             }
             let seconds = s.nanos as f64 * 1e-9 / threads.max(1) as f64;
-            covered += seconds;
             out += &format!(
                 "{:<11} {:>8} {:>13} {:>13} {:>9.3} {:>5.1}% {:>11.2} {:>7}\n",
                 stage.name(),
@@ -222,9 +244,37 @@ impl Profile {
             "",
             "",
             "",
-            covered,
-            100.0 * covered / render_seconds.max(1e-12)
+            self.covered_fraction(render_seconds, threads) * render_seconds,
+            100.0 * self.covered_fraction(render_seconds, threads)
+        );
+        out += &format!(
+            "timing overhead: {} timed calls, {:.3}% of worker time\n",
+            self.timed_calls(),
+            100.0 * self.timing_overhead(render_seconds, threads)
         );
         out
     }
+}
+
+/// Seconds one `Instant::now` + `elapsed` pair costs on this machine, measured once (the
+/// median of 9 runs of 2000 pairs, a few milliseconds in all).
+pub fn timer_pair_seconds() -> f64 {
+    static COST: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *COST.get_or_init(|| {
+        const PAIRS: u32 = 2000;
+        let mut runs: Vec<f64> = (0..9)
+            .map(|_| {
+                let start = Instant::now();
+                let mut sink = 0u128;
+                for _ in 0..PAIRS {
+                    sink = sink
+                        .wrapping_add(std::hint::black_box(Instant::now()).elapsed().as_nanos());
+                }
+                std::hint::black_box(sink);
+                start.elapsed().as_secs_f64() / f64::from(PAIRS)
+            })
+            .collect();
+        runs.sort_by(f64::total_cmp);
+        runs[runs.len() / 2]
+    })
 }

@@ -17,14 +17,9 @@ pub struct CompactCounts {
 /// After shading vertex `bounce` (0 = the camera ray's hit): ends paths that are no longer
 /// alive, that reached `max_depth` vertices, or that lose Russian roulette (survivors'
 /// throughput divided by their survival probability, so the estimate stays unbiased);
-/// writes each ended path's radiance to `finished[slot]`; packs the survivors, in order,
-/// to the front of `paths`.
-pub fn compact<E: Estimator>(
-    bounce: u32,
-    max_depth: u32,
-    paths: &mut PathQueue,
-    finished: &mut [Vec3],
-) -> CompactCounts {
+/// packs the survivors, in order, to the front of `paths`. An ended path's radiance is
+/// already in its slot of the sample-radiance buffer.
+pub fn compact<E: Estimator>(bounce: u32, max_depth: u32, paths: &mut PathQueue) -> CompactCounts {
     let n = paths.len();
     let depth_left = bounce + 1 < max_depth;
     let mut write = 0;
@@ -37,8 +32,6 @@ pub fn compact<E: Estimator>(
                 paths.move_item(read, write);
             }
             write += 1;
-        } else {
-            finished[paths.slot[read] as usize] = paths.radiance[read];
         }
     }
     paths.set_len(write);

@@ -18,7 +18,8 @@ pub fn escape<E: Estimator>(
     world: &World,
     bounce: u32,
     escaped: &EscapedQueue,
-    paths: &mut PathQueue,
+    paths: &PathQueue,
+    radiance: &mut [Vec3],
 ) -> usize {
     let mut lit = 0;
     for j in 0..escaped.len() {
@@ -30,8 +31,8 @@ pub fn escape<E: Estimator>(
             paths.prev_pdf[i],
             paths.throughput[i],
         );
-        if let Some(radiance) = gained {
-            paths.radiance[i] += radiance;
+        if let Some(gained) = gained {
+            radiance[paths.slot[i] as usize] += gained;
             lit += 1;
         }
     }

@@ -7,7 +7,8 @@ use crate::rng::{dim, path_key, uniform};
 use glam::Vec3;
 
 /// Fills `paths` with the camera rays of samples `first_sample .. first_sample + samples`
-/// of every pixel of `tile`, each uniform within its pixel (a box filter).
+/// of every pixel of `tile`, each uniform within its pixel (a box filter), and zeroes their
+/// entries of the sample-radiance buffer `radiance`.
 ///
 /// Slot `s · pixels + p` holds sample `first_sample + s` of the tile's pixel `p`, so the
 /// accumulate stage can add each pixel's samples in increasing sample order.
@@ -18,6 +19,7 @@ pub fn generate(
     samples: u32,
     seed: u64,
     paths: &mut PathQueue,
+    radiance: &mut [Vec3],
 ) {
     let pixels = tile.pixels();
     let n = pixels * samples as usize;
@@ -25,6 +27,7 @@ pub fn generate(
     for slot in 0..n {
         paths.set(slot, camera_path(camera, tile, first_sample, seed, slot));
     }
+    radiance[..n].fill(Vec3::ZERO);
 }
 
 /// The camera path in batch slot `slot` of `tile`: slots run over the tile's pixels for
@@ -47,7 +50,6 @@ pub fn camera_path(
         origin: camera.origin(),
         direction: camera.direction(fx, fy),
         throughput: Vec3::ONE,
-        radiance: Vec3::ZERO,
         prev_pdf: 0.0,
         key,
         slot: slot as u32,

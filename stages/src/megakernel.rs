@@ -36,7 +36,7 @@ pub struct PathLoopCounts {
 
 /// Traces the batch the generate stage would make from (`tile`, `first_sample`,
 /// `samples`, `seed`), one path at a time, writing each path's radiance to
-/// `finished[slot]` exactly as the wavefront's compact stage does.
+/// `radiance[slot]` exactly as the wavefront's stages do.
 pub fn trace_paths<E: Estimator, F: FeatureSet>(
     world: &World,
     tile: Tile,
@@ -44,17 +44,18 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
     samples: u32,
     seed: u64,
     max_depth: u32,
-    finished: &mut [Vec3],
+    radiance: &mut [Vec3],
 ) -> PathLoopCounts {
     let mut counts = PathLoopCounts::default();
     let n = tile.pixels() * samples as usize;
-    for (slot, radiance) in finished.iter_mut().enumerate().take(n) {
+    for (slot, gathered) in radiance.iter_mut().enumerate().take(n) {
         let mut path = camera_path(&world.camera, tile, first_sample, seed, slot);
+        *gathered = Vec3::ZERO;
         let mut bounce = 0;
         loop {
             let (t, triangle) = world.closest_hit(path.origin, path.direction);
             counts.closest_rays += 1;
-            let vertex = shade_vertex::<E, F>(world, bounce, &mut path, triangle, t);
+            let vertex = shade_vertex::<E, F>(world, bounce, &mut path, gathered, triangle, t);
             counts.texture_lookups += usize::from(vertex.texture_lookup);
             counts.dielectric_events += usize::from(vertex.dielectric);
             if vertex.missed {
@@ -62,14 +63,14 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
                 if F::ENVIRONMENT {
                     let (d, pdf, throughput) = (path.direction, path.prev_pdf, path.throughput);
                     if let Some(gained) = escaped_radiance::<E>(world, bounce, d, pdf, throughput) {
-                        path.radiance += gained;
+                        *gathered += gained;
                     }
                 }
             }
             if let Some(shadow) = vertex.shadow {
                 counts.shadow_rays += 1;
                 if !world.occluded(shadow.origin, shadow.direction, shadow.distance) {
-                    path.radiance += shadow.contribution;
+                    *gathered += shadow.contribution;
                     counts.unblocked += 1;
                 }
             }
@@ -81,7 +82,6 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
             }
             bounce += 1;
         }
-        *radiance = path.radiance;
     }
     counts
 }

@@ -117,14 +117,13 @@ soa_queue! {
         pub direction: Vec3,
         /// Product of BSDF · cos / pdf (and 1/P_RR) along the path so far.
         pub throughput: Vec3,
-        /// Radiance the path has collected so far.
-        pub radiance: Vec3,
         /// Density per solid angle of the BSDF sample that chose the current ray (0 after a
         /// delta bounce or for a camera ray): MIS weighs an emitter the ray hits with it.
         pub prev_pdf: f32,
         /// The path's counter-based random-number key (seed, pixel, sample).
         pub key: u64,
-        /// Index of the path's entry in the batch's sample-radiance buffer.
+        /// Index of the path's entry in the batch's sample-radiance buffer, where the
+        /// radiance it gathers accumulates (so that compaction never moves it).
         pub slot: u32,
         /// False once the path has ended (missed, or hit nothing to continue from).
         pub alive: bool,
@@ -162,8 +161,8 @@ soa_queue! {
         pub distance: f32,
         /// Radiance added to the path when the ray is unblocked.
         pub contribution: Vec3,
-        /// Index of the issuing path in the [`PathQueue`] of this wave.
-        pub path: u32,
+        /// The issuing path's slot in the batch's sample-radiance buffer.
+        pub slot: u32,
     }
 }
 
@@ -177,12 +176,12 @@ mod tests {
         assert_eq!(q.capacity(), 4);
         let a = ShadowItem {
             distance: 1.0,
-            path: 3,
+            slot: 3,
             ..Default::default()
         };
         let b = ShadowItem {
             distance: 2.0,
-            path: 5,
+            slot: 5,
             ..Default::default()
         };
         q.push(a);
@@ -197,6 +196,6 @@ mod tests {
     fn item_bytes_count_every_array() {
         assert_eq!(HitQueue::ITEM_BYTES, 8);
         assert_eq!(ShadowQueue::ITEM_BYTES, 12 + 12 + 4 + 12 + 4);
-        assert_eq!(PathQueue::ITEM_BYTES, 4 * 12 + 4 + 8 + 4 + 1);
+        assert_eq!(PathQueue::ITEM_BYTES, 3 * 12 + 4 + 8 + 4 + 1);
     }
 }

@@ -52,9 +52,9 @@ pub struct ShadeCounts {
     pub dielectric_events: usize,
 }
 
-/// Shades vertex `bounce` (0 = the camera ray's hit) of every path: emission, one NEE
-/// shadow ray per non-delta hit into `shadows`, and the continuation ray written back into
-/// `paths`. Paths whose ray missed end here; when the scene has an environment their indices
+/// Shades vertex `bounce` (0 = the camera ray's hit) of every path: emission (added to the
+/// path's slot of the sample-radiance buffer `radiance`), one NEE shadow ray per non-delta
+/// hit into `shadows`, and the continuation ray written back into `paths`. Paths whose ray missed end here; when the scene has an environment their indices
 /// go to `escaped` for the escape stage. Paths whose continuation carries nothing are marked
 /// not alive too. Compiled for the scene's feature set `F` ([`crate::features`]).
 pub fn shade<E: Estimator, F: FeatureSet>(
@@ -64,6 +64,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     hits: &HitQueue,
     shadows: &mut ShadowQueue,
     escaped: &mut EscapedQueue,
+    radiance: &mut [Vec3],
 ) -> ShadeCounts {
     shadows.clear();
     escaped.clear();
@@ -72,7 +73,10 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     let queue_escaped = F::ENVIRONMENT && world.environment.is_some();
     for i in 0..paths.len() {
         let mut path = paths.get(i);
-        let vertex = shade_vertex::<E, F>(world, bounce, &mut path, hits.triangle[i], hits.t[i]);
+        let slot = path.slot;
+        let (triangle, t) = (hits.triangle[i], hits.t[i]);
+        let gathered = &mut radiance[slot as usize];
+        let vertex = shade_vertex::<E, F>(world, bounce, &mut path, gathered, triangle, t);
         paths.set(i, path);
         counts.missed += usize::from(vertex.missed);
         counts.texture_lookups += usize::from(vertex.texture_lookup);
@@ -81,10 +85,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
             escaped.push(EscapedItem { path: i as u32 });
         }
         if let Some(shadow) = vertex.shadow {
-            shadows.push(ShadowItem {
-                path: i as u32,
-                ..shadow
-            });
+            shadows.push(ShadowItem { slot, ..shadow });
         }
     }
     counts.shadow_rays = shadows.len();
@@ -96,8 +97,8 @@ pub fn shade<E: Estimator, F: FeatureSet>(
 pub struct Vertex {
     /// The ray hit nothing: the path has ended (and may gather the environment).
     pub missed: bool,
-    /// The NEE shadow ray, if one is worth tracing (its `path` field is 0: the caller's
-    /// index goes there).
+    /// The NEE shadow ray, if one is worth tracing (its `slot` field is 0: the caller's
+    /// goes there).
     pub shadow: Option<ShadowItem>,
     /// A texture was looked up.
     pub texture_lookup: bool,
@@ -106,7 +107,7 @@ pub struct Vertex {
 }
 
 /// Shades one path's vertex `bounce`, whose ray hit `triangle` at distance `t` (or
-/// [`NO_HIT`]): adds the emission seen, prepares the NEE shadow ray, and turns `path` into
+/// [`NO_HIT`]): adds the emission seen to `radiance`, prepares the NEE shadow ray, and turns `path` into
 /// its continuation (or marks it ended). The shade stage runs this over a whole queue; the
 /// per-path loop ([`crate::megakernel`]) runs it one path at a time, so both pipelines do
 /// the same arithmetic.
@@ -115,6 +116,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     world: &World,
     bounce: u32,
     path: &mut PathItem,
+    radiance: &mut Vec3,
     triangle: u32,
     t: f32,
 ) -> Vertex {
@@ -177,7 +179,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
             0.0
         };
         if weight > 0.0 {
-            path.radiance += throughput * material.emission * weight;
+            *radiance += throughput * material.emission * weight;
         }
     }
 
@@ -264,7 +266,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
                         direction,
                         distance,
                         contribution,
-                        path: 0,
+                        slot: 0,
                     });
                 }
             }
