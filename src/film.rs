@@ -1,6 +1,8 @@
 //! The whole film: the stage tiles' f64 sums, and the image of their means.
 
+use crate::compare::REL_MSE_EPSILON;
 use crate::image::Image;
+use serde::Serialize;
 use wavepath_stages::film::{FilmTile, tiles};
 
 /// Per-pixel sums of a render, held as the tiles the workers own.
@@ -17,14 +19,68 @@ pub struct Film {
 impl Film {
     /// An empty film cut into tiles of `tile_side` × `tile_side`.
     pub fn new(width: u32, height: u32, tile_side: u32) -> Self {
+        Self::build(width, height, tile_side, false)
+    }
+
+    /// An empty film that also keeps the odd-numbered samples' sums apart, so that the
+    /// error can be estimated from two independent halves ([`Film::half_difference`]).
+    pub fn with_halves(width: u32, height: u32, tile_side: u32) -> Self {
+        Self::build(width, height, tile_side, true)
+    }
+
+    fn build(width: u32, height: u32, tile_side: u32, halves: bool) -> Self {
         Self {
             width,
             height,
             tiles: tiles(width, height, tile_side)
                 .into_iter()
-                .map(FilmTile::new)
+                .map(|tile| FilmTile::new(tile, halves))
                 .collect(),
         }
+    }
+
+    /// The side of the film's tiles (its first tile's width).
+    pub fn tile_side(&self) -> u32 {
+        self.tiles
+            .first()
+            .map_or(1, |t| t.tile.width.max(t.tile.height))
+    }
+
+    /// The error of the film's mean estimated from its two halves (even and odd sample
+    /// indices), without a reference: per pixel and channel, ((even mean − odd mean) / 2)²
+    /// is an unbiased estimate of the variance of the full mean when the halves are
+    /// independent and of equal size. `None` if the film keeps no halves or a pixel has
+    /// no sample in one half. The relMSE divides by (even mean · odd mean) + 0.01, an
+    /// estimate of the unknown reference² + 0.01.
+    pub fn half_difference(&self) -> Option<ErrorEstimate> {
+        let (mut squared, mut relative, mut n) = (0.0f64, 0.0f64, 0usize);
+        for tile in &self.tiles {
+            let odd = tile.odd.as_ref()?;
+            for i in 0..tile.tile.pixels() {
+                let (count_odd, count) = (odd.count[i], tile.count[i]);
+                if count_odd == 0 || count_odd == count {
+                    return None;
+                }
+                let (n_odd, n_even) = (f64::from(count_odd), f64::from(count - count_odd));
+                for c in 0..3 {
+                    let odd_mean = odd.sum[i][c] / n_odd;
+                    let even_mean = (tile.sum[i][c] - odd.sum[i][c]) / n_even;
+                    let variance = 0.25 * (even_mean - odd_mean).powi(2);
+                    squared += variance;
+                    // even · odd estimates μ² without bias (the halves are independent);
+                    // the full mean's square would put the noise in the denominator too,
+                    // shrinking the estimate where a pixel's error is large (measured: half
+                    // the true relMSE at 2–8 spp, VALIDATION.md).
+                    let mean_sq = (even_mean * odd_mean).max(0.0);
+                    relative += variance / (mean_sq + REL_MSE_EPSILON);
+                    n += 1;
+                }
+            }
+        }
+        (n > 0).then(|| ErrorEstimate {
+            rmse: (squared / n as f64).sqrt(),
+            relmse: relative / n as f64,
+        })
     }
 
     /// Samples dropped for being NaN or infinite.
@@ -51,4 +107,13 @@ impl Film {
         });
         image
     }
+}
+
+/// An error estimated without a reference.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ErrorEstimate {
+    /// Estimated √(mean squared error) over pixels and channels.
+    pub rmse: f64,
+    /// Estimated relMSE, as `compare` defines it but relative to the film's own mean.
+    pub relmse: f64,
 }

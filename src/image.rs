@@ -71,26 +71,12 @@ impl Image {
 
     /// Writes an 8-bit sRGB PNG preview (values clamped to [0, 1], then sRGB-encoded).
     pub fn write_png(&self, path: &Path) -> Result<()> {
-        let file = std::fs::File::create(path)
-            .with_context(|| format!("cannot create {}", path.display()))?;
-        let mut encoder = png::Encoder::new(BufWriter::new(file), self.width, self.height);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
         let bytes: Vec<u8> = self
             .pixels
             .iter()
             .flat_map(|p| p.map(encode_srgb))
             .collect();
-        let mut writer = encoder
-            .write_header()
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        writer
-            .write_image_data(&bytes)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        writer
-            .finish()
-            .with_context(|| format!("cannot write {}", path.display()))
+        write_srgb8_png(path, self.width, self.height, &bytes)
     }
 
     /// Fails unless `other` has the same resolution.
@@ -121,6 +107,25 @@ pub fn encode_srgb(linear: f32) -> u8 {
         1.055 * v.powf(1.0 / 2.4) - 0.055
     };
     (encoded * 255.0 + 0.5) as u8
+}
+
+/// Writes `bytes` (8-bit sRGB, RGB, row by row from the top) as a PNG.
+pub fn write_srgb8_png(path: &Path, width: u32, height: u32, bytes: &[u8]) -> Result<()> {
+    let file =
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    let mut writer = encoder
+        .write_header()
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    writer
+        .write_image_data(bytes)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    writer
+        .finish()
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 #[cfg(test)]

@@ -6,10 +6,12 @@
 #![warn(missing_docs)]
 
 pub mod compare;
+pub mod converge;
 pub mod features;
 pub mod film;
 pub mod image;
 pub mod pipeline;
+pub mod plot;
 pub mod procedural;
 pub mod profile;
 pub mod raybench;

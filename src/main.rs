@@ -6,8 +6,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use wavepath::compare::{compare, compare_where, is_lit_non_emitter};
+use wavepath::converge::{Budget, CSV_HEADER, converge};
 use wavepath::image::Image;
-use wavepath::pipeline::{PipelineKind, render};
+use wavepath::pipeline::{PipelineKind, RenderSettings, render};
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::world::BvhKind;
@@ -28,6 +29,11 @@ enum Command {
     /// OUT.exr (linear RGB, the film's mean) and OUT.png (sRGB preview). The last line on
     /// stdout is a JSON summary of what the render cost.
     Render(RenderArgs),
+    /// Error against run time: render progressively (passes doubling the spp) with each
+    /// estimator and record, after every pass, the render seconds, spp, paths, rays, RMSE,
+    /// relMSE and efficiency 1/(relMSE·s) as CSV. The error is measured against
+    /// --reference, or without one estimated from the even and odd samples' halves.
+    Converge(ConvergeArgs),
     /// Compare an image with a reference: RMSE, relMSE = mean of (a−b)²/(b²+0.01) over
     /// pixels and channels (B is the reference), and per-channel mean bias.
     Compare(CompareArgs),
@@ -191,6 +197,42 @@ struct RenderArgs {
 }
 
 #[derive(clap::Args)]
+struct ConvergeArgs {
+    /// The scene (a scene.toml or an .obj).
+    scene: PathBuf,
+    /// Reference EXR to measure the error against [default: estimate it from two halves].
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    /// Stop starting passes once this much render time is spent (the last pass can double it).
+    #[arg(long, conflicts_with = "max_spp", required_unless_present = "max_spp")]
+    seconds: Option<f64>,
+    /// Stop at this many samples per pixel.
+    #[arg(long)]
+    max_spp: Option<u32>,
+    /// Estimators to run, one after the other, as a,b,...
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "mis")]
+    estimator: Vec<EstimatorArg>,
+    /// Write the rows as CSV here (they are always printed on stdout too).
+    #[arg(long, value_name = "FILE.csv")]
+    csv: Option<PathBuf>,
+    /// Draw relMSE against seconds and against spp (log-log, slope -1 guide) as a PNG.
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
+    /// Seed of the random numbers.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Image width in pixels [default: the scene file's].
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels [default: the scene file's].
+    #[arg(long)]
+    height: Option<u32>,
+}
+
+#[derive(clap::Args)]
 struct CompareArgs {
     /// The image to judge.
     a: PathBuf,
@@ -232,6 +274,81 @@ impl BvhArg {
     }
 }
 
+fn estimator_kind(arg: EstimatorArg) -> EstimatorKind {
+    match arg {
+        EstimatorArg::Lecture => EstimatorKind::Lecture,
+        EstimatorArg::Cosine => EstimatorKind::Cosine,
+        EstimatorArg::Mis => EstimatorKind::Mis,
+        EstimatorArg::Bsdf => EstimatorKind::Bsdf,
+    }
+}
+
+fn converge_command(args: ConvergeArgs) -> Result<()> {
+    let budget = match (args.seconds, args.max_spp) {
+        (Some(s), _) if s.is_finite() && s > 0.0 => Budget::Seconds(s),
+        (None, Some(n)) if n > 0 => Budget::MaxSpp(n),
+        _ => bail!("give --seconds S (positive) or --max-spp N (positive)"),
+    };
+    if args.threads == Some(0) {
+        bail!("--threads must be positive");
+    }
+    let reference = args.reference.as_deref().map(Image::read_exr).transpose()?;
+    let overrides = Overrides {
+        seed: args.seed,
+        width: args.width,
+        height: args.height,
+        threads: args.threads,
+        ..Default::default()
+    };
+    let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
+    if let Some(reference) = &reference {
+        let (w, h) = (
+            prepared.world.camera.width(),
+            prepared.world.camera.height(),
+        );
+        if (reference.width, reference.height) != (w, h) {
+            bail!(
+                "the reference is {}x{} but the render is {w}x{h}",
+                reference.width,
+                reference.height
+            );
+        }
+    }
+    println!("{CSV_HEADER}");
+    let mut rows = Vec::new();
+    for estimator in &args.estimator {
+        let settings = RenderSettings {
+            estimator: estimator_kind(*estimator),
+            ..prepared.settings
+        };
+        let estimator_rows = converge(
+            &prepared.world,
+            &settings,
+            reference.as_ref(),
+            budget,
+            |row| {
+                println!("{}", row.csv());
+                eprintln!(
+                    "{}: {} spp in {:.2} s, relMSE {:.3e}",
+                    row.estimator, row.spp, row.seconds, row.relmse
+                );
+            },
+        )?;
+        rows.extend(estimator_rows);
+    }
+    if let Some(path) = &args.csv {
+        let text: String = std::iter::once(CSV_HEADER.to_string())
+            .chain(rows.iter().map(|r| r.csv()))
+            .map(|line| line + "\n")
+            .collect();
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if let Some(path) = &args.plot {
+        wavepath::plot::plot_convergence(&rows, path)?;
+    }
+    Ok(())
+}
+
 fn bvh_kind(arg: BvhArg) -> BvhKind {
     match arg {
         BvhArg::Wide => BvhKind::Wide,
@@ -253,6 +370,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render_command(args),
         Command::Compare(args) => compare_command(args),
+        Command::Converge(args) => converge_command(args),
         Command::Gen(GenCommand::Icosphere(args)) => icosphere_command(args),
         Command::Gen(GenCommand::DisplacedSphere(args)) => displaced_sphere_command(args),
         Command::Rays(args) => rays_command(args),
@@ -266,12 +384,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
         width: args.width,
         height: args.height,
         threads: args.threads,
-        estimator: args.estimator.map(|e| match e {
-            EstimatorArg::Lecture => EstimatorKind::Lecture,
-            EstimatorArg::Cosine => EstimatorKind::Cosine,
-            EstimatorArg::Mis => EstimatorKind::Mis,
-            EstimatorArg::Bsdf => EstimatorKind::Bsdf,
-        }),
+        estimator: args.estimator.map(estimator_kind),
         max_depth: args.max_depth,
         batch_paths: args.batch,
         bvh: Some(bvh_kind(args.bvh)),

@@ -181,19 +181,65 @@ pub fn batch_shape(settings: &RenderSettings) -> (u32, u32) {
     (samples, side)
 }
 
-/// Renders `world` with `settings`, calling `on_pass` after every pass.
+/// Renders `world` with `settings` (samples 0 .. spp of every pixel), calling `on_pass`
+/// after every pass.
 pub fn render(
     world: &World,
     settings: &RenderSettings,
-    mut on_pass: impl FnMut(PassProgress),
+    on_pass: impl FnMut(PassProgress),
 ) -> Result<RenderOutput> {
+    let mut film = film_for(world, settings, false);
+    let run = render_samples(world, settings, &mut film, 0..settings.spp, on_pass)?;
+    Ok(RenderOutput {
+        film,
+        profile: run.profile,
+        seconds: run.seconds,
+        paths: run.paths,
+    })
+}
+
+/// An empty film for `world`, cut into the tiles `settings`' batches use; `halves` keeps
+/// the odd samples apart for the two-half error estimate.
+pub fn film_for(world: &World, settings: &RenderSettings, halves: bool) -> Film {
+    let (_, side) = batch_shape(settings);
+    let (width, height) = (world.camera.width(), world.camera.height());
+    if halves {
+        Film::with_halves(width, height, side)
+    } else {
+        Film::new(width, height, side)
+    }
+}
+
+/// What rendering a range of samples cost.
+#[derive(Clone, Debug)]
+pub struct SampleRun {
+    /// Per-stage counts and worker-seconds.
+    pub profile: Profile,
+    /// Wall time.
+    pub seconds: f64,
+    /// Paths traced (pixels × samples).
+    pub paths: u64,
+}
+
+/// Adds samples `samples` (sample indices, the same for every pixel) of `world` to `film`
+/// (whose tiles set the batches' pixels), calling `on_pass` after every pass. Sample
+/// indices key the random numbers, so rendering 0..a then a..b gives the same film bits as
+/// 0..b in one call.
+pub fn render_samples(
+    world: &World,
+    settings: &RenderSettings,
+    film: &mut Film,
+    samples: std::ops::Range<u32>,
+    mut on_pass: impl FnMut(PassProgress),
+) -> Result<SampleRun> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads.max(1))
         .build()
         .context("cannot start the worker threads")?;
-    let (samples_per_pass, side) = batch_shape(settings);
+    let side = film.tile_side();
+    let count = samples.end.saturating_sub(samples.start);
+    let samples_per_pass = count.clamp(1, SAMPLES_PER_PASS);
     let capacity = (side * side * samples_per_pass) as usize;
-    let mut film = Film::new(world.camera.width(), world.camera.height(), side);
     let scratch: Vec<CachePadded<Mutex<Scratch>>> = (0..pool.current_num_threads())
         .map(|_| {
             CachePadded::new(Mutex::new(Scratch::new(
@@ -202,13 +248,13 @@ pub fn render(
             )))
         })
         .collect();
-    let passes = settings.spp.div_ceil(samples_per_pass);
+    let passes = count.div_ceil(samples_per_pass);
     let features = SceneFeatures::of(world);
 
     let start = Instant::now();
     for pass in 0..passes {
-        let first = pass * samples_per_pass;
-        let samples = samples_per_pass.min(settings.spp - first);
+        let first = samples.start + pass * samples_per_pass;
+        let samples = samples_per_pass.min(samples.end - first);
         pool.install(|| {
             film.tiles.par_iter_mut().for_each(|tile| {
                 // Each worker only ever locks its own scratch, so the lock is never contended.
@@ -249,11 +295,9 @@ pub fn render(
                 .profile,
         );
     }
-    let paths = u64::from(world.camera.width())
-        * u64::from(world.camera.height())
-        * u64::from(settings.spp);
-    Ok(RenderOutput {
-        film,
+    let paths =
+        u64::from(world.camera.width()) * u64::from(world.camera.height()) * u64::from(count);
+    Ok(SampleRun {
         profile,
         seconds,
         paths,
@@ -367,7 +411,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     }
 
     let t = Instant::now();
-    accumulate(&radiance[..batch], tile);
+    accumulate(&radiance[..batch], first, tile);
     profile.record(Stage::Accumulate, t, batch, batch);
 }
 
@@ -394,6 +438,6 @@ fn loop_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     profile.dielectric_events += counts.dielectric_events as u64;
 
     let t = Instant::now();
-    accumulate(&b.scratch.radiance[..batch], b.tile);
+    accumulate(&b.scratch.radiance[..batch], b.first, b.tile);
     profile.record(Stage::Accumulate, t, batch, batch);
 }

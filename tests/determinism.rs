@@ -4,7 +4,7 @@
 mod common;
 
 use common::{row_major_sums, scene_path};
-use wavepath::pipeline::render;
+use wavepath::pipeline::{film_for, render, render_samples};
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 
@@ -78,4 +78,26 @@ fn same_seed_twice_is_identical_and_different_seeds_differ() {
         "only {differing} of {} values differ",
         a.len()
     );
+}
+
+/// Rendering samples 0..5 and then 5..24 into one film gives the same bits as 0..24 at once:
+/// progressive passes (`wavepath converge`) change nothing.
+#[test]
+fn rendering_in_two_sample_ranges_equals_one_render() {
+    let overrides = Overrides {
+        spp: Some(24),
+        width: Some(40),
+        height: Some(30),
+        threads: Some(2),
+        ..Default::default()
+    };
+    let prepared =
+        prepare(&scene_path("cornell-box/scene.toml"), &overrides, |_| {}).expect("scene loads");
+    let (world, settings) = (&prepared.world, &prepared.settings);
+    let whole = render(world, settings, |_| {}).expect("renders").film;
+    let mut split = film_for(world, settings, false);
+    for range in [0..5, 5..24] {
+        render_samples(world, settings, &mut split, range, |_| {}).expect("renders");
+    }
+    assert_eq!(bits(&row_major_sums(&whole)), bits(&row_major_sums(&split)));
 }

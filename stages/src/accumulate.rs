@@ -3,10 +3,10 @@
 use crate::film::FilmTile;
 use glam::Vec3;
 
-/// Adds `finished` (slot `s · pixels + p` = sample s of the tile's pixel p) to `film`,
-/// each pixel's samples in increasing sample order. A NaN or infinite sample never reaches
-/// the film: it is dropped and counted. Returns how many were dropped.
-pub fn accumulate(finished: &[Vec3], film: &mut FilmTile) -> u64 {
+/// Adds `finished` (slot `s · pixels + p` = sample `first_sample + s` of the tile's pixel
+/// p) to `film`, each pixel's samples in increasing sample order. A NaN or infinite sample
+/// never reaches the film: it is dropped and counted. Returns how many were dropped.
+pub fn accumulate(finished: &[Vec3], first_sample: u32, film: &mut FilmTile) -> u64 {
     let pixels = film.tile.pixels();
     let mut dropped = 0;
     for (slot, radiance) in finished.iter().enumerate() {
@@ -25,6 +25,14 @@ pub fn accumulate(finished: &[Vec3], film: &mut FilmTile) -> u64 {
             *sum_sq += v * v;
         }
         film.count[p] += 1;
+        if let Some(odd) = &mut film.odd
+            && (first_sample as usize + slot / pixels) % 2 == 1
+        {
+            for (sum, v) in odd.sum[p].iter_mut().zip(value) {
+                *sum += v;
+            }
+            odd.count[p] += 1;
+        }
     }
     film.dropped += dropped;
     dropped

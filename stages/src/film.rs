@@ -45,11 +45,24 @@ pub struct FilmTile {
     pub count: Vec<u32>,
     /// Samples dropped because they were NaN or infinite.
     pub dropped: u64,
+    /// The odd-numbered samples' sums alone, when the film keeps two halves (for the
+    /// error estimate from two independent half-renders).
+    pub odd: Option<OddSums>,
+}
+
+/// Σ radiance and count of each pixel's odd-numbered samples; the even half is the total
+/// minus these.
+#[derive(Clone, Debug)]
+pub struct OddSums {
+    /// Σ radiance per pixel (RGB) over odd sample indices.
+    pub sum: Vec<[f64; 3]>,
+    /// Accepted odd samples per pixel.
+    pub count: Vec<u32>,
 }
 
 impl FilmTile {
-    /// An empty tile.
-    pub fn new(tile: Tile) -> Self {
+    /// An empty tile; `halves` also keeps the odd samples' sums apart.
+    pub fn new(tile: Tile, halves: bool) -> Self {
         let n = tile.pixels();
         Self {
             tile,
@@ -57,6 +70,10 @@ impl FilmTile {
             sum_sq: vec![[0.0; 3]; n],
             count: vec![0; n],
             dropped: 0,
+            odd: halves.then(|| OddSums {
+                sum: vec![[0.0; 3]; n],
+                count: vec![0; n],
+            }),
         }
     }
 }

@@ -1,0 +1,171 @@
+//! Error against run time: progressive renders whose passes double the spp, measured after
+//! every pass against a reference, or, without one, estimated from two independent halves.
+
+use crate::compare::compare;
+use crate::film::Film;
+use crate::image::Image;
+use crate::pipeline::{RenderSettings, film_for, render_samples};
+use anyhow::Result;
+use serde::Serialize;
+use std::time::Instant;
+use wavepath_stages::world::World;
+
+/// When a convergence run stops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Budget {
+    /// No pass starts once this much render time has been spent (the last pass can take as
+    /// long as all before it, so a run may end at up to twice the budget).
+    Seconds(f64),
+    /// Stop at this many samples per pixel (the last pass is cut to reach it exactly).
+    MaxSpp(u32),
+}
+
+/// What the error column of a row is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ErrorKind {
+    /// Measured against a reference image.
+    Reference,
+    /// Estimated from the squared half-difference of the even and odd samples' means.
+    HalfDifference,
+}
+
+/// One row of the convergence CSV: the state after one pass.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// The estimator's name.
+    pub estimator: &'static str,
+    /// What `rmse` and `relmse` are.
+    pub error: ErrorKind,
+    /// Render seconds since the start (comparison time excluded).
+    pub seconds: f64,
+    /// Seconds spent computing the errors so far (not in `seconds`).
+    pub compare_seconds: f64,
+    /// Samples per pixel so far.
+    pub spp: u32,
+    /// Paths traced so far.
+    pub paths: u64,
+    /// Rays traced so far (closest hit and shadow).
+    pub rays: u64,
+    /// √(mean squared error) over pixels and channels.
+    pub rmse: f64,
+    /// relMSE, as `wavepath compare` defines it.
+    pub relmse: f64,
+    /// 1 / (relMSE · seconds).
+    pub efficiency: f64,
+    /// The half-difference estimate of the relMSE, also when `error` is `reference` (to
+    /// check the estimate against the true error).
+    pub estimated_relmse: f64,
+}
+
+/// The CSV header matching [`Row::csv`].
+pub const CSV_HEADER: &str = "estimator,error,seconds,compare_seconds,spp,paths,rays,rmse,relmse,efficiency,estimated_relmse";
+
+impl Row {
+    /// The row as one CSV line (no newline).
+    pub fn csv(&self) -> String {
+        let kind = match self.error {
+            ErrorKind::Reference => "reference",
+            ErrorKind::HalfDifference => "half-difference",
+        };
+        format!(
+            "{},{kind},{:.6},{:.6},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e}",
+            self.estimator,
+            self.seconds,
+            self.compare_seconds,
+            self.spp,
+            self.paths,
+            self.rays,
+            self.rmse,
+            self.relmse,
+            self.efficiency,
+            self.estimated_relmse
+        )
+    }
+}
+
+/// The spp after each pass of a doubling schedule under `budget`'s spp cap: 1, 2, 4, …
+pub fn next_spp(done: u32, budget: Budget) -> u32 {
+    let doubled = done.saturating_mul(2).max(1);
+    match budget {
+        Budget::MaxSpp(max) => doubled.min(max),
+        Budget::Seconds(_) => doubled,
+    }
+}
+
+/// Renders `world` progressively with `settings` (its `spp` is ignored) until `budget` is
+/// spent, calling `on_row` after every pass.
+pub fn converge(
+    world: &World,
+    settings: &RenderSettings,
+    reference: Option<&Image>,
+    budget: Budget,
+    mut on_row: impl FnMut(&Row),
+) -> Result<Vec<Row>> {
+    let mut film: Film = film_for(world, settings, true);
+    let (mut seconds, mut compare_seconds, mut rays) = (0.0, 0.0, 0);
+    let mut spp = 0;
+    let mut rows = Vec::new();
+    loop {
+        let done = match budget {
+            Budget::Seconds(limit) => seconds >= limit,
+            Budget::MaxSpp(max) => spp >= max,
+        };
+        if done {
+            break;
+        }
+        let next = next_spp(spp, budget);
+        let run = render_samples(world, settings, &mut film, spp..next, |_| {})?;
+        seconds += run.seconds;
+        rays += run.profile.closest_rays + run.profile.shadow_rays;
+        spp = next;
+
+        let start = Instant::now();
+        // With one sample per pixel the odd half is empty: no estimate yet.
+        let estimate = film.half_difference();
+        let (error, rmse, relmse) = match reference {
+            Some(reference) => {
+                let c = compare(&film.mean(), reference)?;
+                (ErrorKind::Reference, c.rmse, c.relmse)
+            }
+            None => (
+                ErrorKind::HalfDifference,
+                estimate.map_or(f64::NAN, |e| e.rmse),
+                estimate.map_or(f64::NAN, |e| e.relmse),
+            ),
+        };
+        compare_seconds += start.elapsed().as_secs_f64();
+        let row = Row {
+            estimator: settings.estimator.name(),
+            error,
+            seconds,
+            compare_seconds,
+            spp,
+            paths: u64::from(film.width) * u64::from(film.height) * u64::from(spp),
+            rays,
+            rmse,
+            relmse,
+            efficiency: 1.0 / (relmse * seconds),
+            estimated_relmse: estimate.map_or(f64::NAN, |e| e.relmse),
+        };
+        on_row(&row);
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn passes_double_and_stop_at_the_spp_cap() {
+        let mut spp = 0;
+        let mut schedule = Vec::new();
+        while spp < 20 {
+            spp = next_spp(spp, Budget::MaxSpp(20));
+            schedule.push(spp);
+        }
+        assert_eq!(schedule, [1, 2, 4, 8, 16, 20]);
+    }
+}
