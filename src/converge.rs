@@ -35,6 +35,8 @@ pub enum ErrorKind {
 pub struct Row {
     /// The estimator's name.
     pub estimator: &'static str,
+    /// The sampler's name.
+    pub sampler: &'static str,
     /// What `rmse` and `relmse` are.
     pub error: ErrorKind,
     /// Render seconds since the start (comparison time excluded).
@@ -59,7 +61,7 @@ pub struct Row {
 }
 
 /// The CSV header matching [`Row::csv`].
-pub const CSV_HEADER: &str = "estimator,error,seconds,compare_seconds,spp,paths,rays,rmse,relmse,efficiency,estimated_relmse";
+pub const CSV_HEADER: &str = "estimator,sampler,error,seconds,compare_seconds,spp,paths,rays,rmse,relmse,efficiency,estimated_relmse";
 
 impl Row {
     /// The row as one CSV line (no newline).
@@ -69,8 +71,9 @@ impl Row {
             ErrorKind::HalfDifference => "half-difference",
         };
         format!(
-            "{},{kind},{:.6},{:.6},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e}",
+            "{},{},{kind},{:.6},{:.6},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e}",
             self.estimator,
+            self.sampler,
             self.seconds,
             self.compare_seconds,
             self.spp,
@@ -137,6 +140,7 @@ pub fn converge(
         compare_seconds += start.elapsed().as_secs_f64();
         let row = Row {
             estimator: settings.estimator.name(),
+            sampler: settings.sampler.name(),
             error,
             seconds,
             compare_seconds,

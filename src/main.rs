@@ -11,6 +11,7 @@ use wavepath::image::Image;
 use wavepath::pipeline::{PipelineKind, RenderSettings, render};
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
+use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::world::BvhKind;
 
 /// wavepath: a CPU path tracer whose rays never recurse. Paths live in structure-of-arrays
@@ -183,6 +184,10 @@ struct RenderArgs {
     /// ones compiled for the scene's features, for A/B. The image is the same.
     #[arg(long)]
     no_specialize: bool,
+    /// Random numbers: `independent` (hashed per dimension) or `sobol` (Owen-scrambled
+    /// Sobol points, padded in pairs, for the first 65536 samples of each pixel).
+    #[arg(long, value_enum, default_value_t = SamplerArg::Independent)]
+    sampler: SamplerArg,
     /// Print the per-stage profile table after the render (on stderr), with what the scene's
     /// pipeline left out and why.
     #[arg(long)]
@@ -212,6 +217,9 @@ struct ConvergeArgs {
     /// Estimators to run, one after the other, as a,b,...
     #[arg(long, value_enum, value_delimiter = ',', default_value = "mis")]
     estimator: Vec<EstimatorArg>,
+    /// Samplers to run each estimator with, as a,b,...
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "independent")]
+    sampler: Vec<SamplerArg>,
     /// Write the rows as CSV here (they are always printed on stdout too).
     #[arg(long, value_name = "FILE.csv")]
     csv: Option<PathBuf>,
@@ -249,6 +257,19 @@ enum EstimatorArg {
     Cosine,
     Mis,
     Bsdf,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum SamplerArg {
+    Independent,
+    Sobol,
+}
+
+fn sampler_kind(arg: SamplerArg) -> SamplerKind {
+    match arg {
+        SamplerArg::Independent => SamplerKind::Independent,
+        SamplerArg::Sobol => SamplerKind::Sobol,
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -316,9 +337,14 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
     }
     println!("{CSV_HEADER}");
     let mut rows = Vec::new();
-    for estimator in &args.estimator {
+    let runs = args
+        .estimator
+        .iter()
+        .flat_map(|e| args.sampler.iter().map(move |s| (*e, *s)));
+    for (estimator, sampler) in runs {
         let settings = RenderSettings {
-            estimator: estimator_kind(*estimator),
+            estimator: estimator_kind(estimator),
+            sampler: sampler_kind(sampler),
             ..prepared.settings
         };
         let estimator_rows = converge(
@@ -329,8 +355,8 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
             |row| {
                 println!("{}", row.csv());
                 eprintln!(
-                    "{}: {} spp in {:.2} s, relMSE {:.3e}",
-                    row.estimator, row.spp, row.seconds, row.relmse
+                    "{} ({}): {} spp in {:.2} s, relMSE {:.3e}",
+                    row.estimator, row.sampler, row.spp, row.seconds, row.relmse
                 );
             },
         )?;
@@ -393,6 +419,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
             PipelineArg::Megakernel => PipelineKind::Megakernel,
         }),
         specialize: Some(!args.no_specialize),
+        sampler: Some(sampler_kind(args.sampler)),
     };
     if overrides.batch_paths == Some(0) {
         bail!("--batch must be positive");
@@ -456,6 +483,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
         "out": out.display().to_string(),
         "estimator": settings.estimator.name(),
         "pipeline": settings.pipeline.name(),
+        "sampler": settings.sampler.name(),
         "specialized": settings.specialize,
         "width": prepared.world.camera.width(),
         "height": prepared.world.camera.height(),

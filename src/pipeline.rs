@@ -27,11 +27,12 @@ use wavepath_stages::escape::escape;
 use wavepath_stages::estimator::{BsdfOnly, Cosine, Estimator, EstimatorKind, Lecture, Mis};
 use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch};
 use wavepath_stages::film::FilmTile;
-use wavepath_stages::generate::generate;
+use wavepath_stages::generate::{BatchSamples, generate};
 use wavepath_stages::intersect::intersect;
 use wavepath_stages::megakernel::trace_paths;
 use wavepath_stages::occlude::occlude;
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
+use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::shade::shade;
 use wavepath_stages::world::World;
 
@@ -82,6 +83,8 @@ pub struct RenderSettings {
     /// Compile-time specialisation to the scene's features (false: the general kernels,
     /// for A/B).
     pub specialize: bool,
+    /// Where the random numbers come from.
+    pub sampler: SamplerKind,
 }
 
 impl Default for RenderSettings {
@@ -95,6 +98,7 @@ impl Default for RenderSettings {
             batch_paths: DEFAULT_BATCH_PATHS,
             pipeline: PipelineKind::default(),
             specialize: true,
+            sampler: SamplerKind::default(),
         }
     }
 }
@@ -315,6 +319,17 @@ struct Batch<'a> {
 }
 
 impl Batch<'_> {
+    /// The camera samples of the batch.
+    fn samples(&self) -> BatchSamples {
+        BatchSamples {
+            tile: self.tile.tile,
+            first_sample: self.first,
+            samples: self.samples,
+            seed: self.settings.seed,
+            sampler: self.settings.sampler,
+        }
+    }
+
     /// Traces the batch with estimator `E` and the kernels compiled for `features`.
     fn run_with<E: Estimator>(self, features: SceneFeatures) {
         let specialize = self.settings.specialize;
@@ -349,13 +364,14 @@ impl<E: Estimator> Specialized for WithEstimator<'_, E> {
 /// Runs one batch (samples `first .. first + samples` of every pixel of `tile`) through
 /// every stage until its last path has ended, then into the film.
 fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
+    let camera_samples = b.samples();
     let Batch {
         world,
         settings,
         tile,
         first,
-        samples,
         scratch,
+        ..
     } = b;
     let Scratch {
         paths,
@@ -366,15 +382,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
         profile,
     } = scratch;
     let t = Instant::now();
-    generate(
-        &world.camera,
-        tile.tile,
-        first,
-        samples,
-        settings.seed,
-        paths,
-        radiance,
-    );
+    generate(&world.camera, &camera_samples, paths, radiance);
     let batch = paths.len();
     profile.record(Stage::Generate, t, batch, batch);
 
@@ -418,14 +426,12 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
 /// The same batch through the per-path loop: one timed call for all of its paths' work,
 /// then the same accumulate stage.
 fn loop_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
-    let batch = b.tile.tile.pixels() * b.samples as usize;
+    let samples = b.samples();
+    let batch = samples.len();
     let t = Instant::now();
     let counts = trace_paths::<E, F>(
         b.world,
-        b.tile.tile,
-        b.first,
-        b.samples,
-        b.settings.seed,
+        &samples,
         b.settings.max_depth,
         &mut b.scratch.radiance,
     );

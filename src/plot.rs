@@ -1,5 +1,5 @@
 //! The convergence plot: relMSE against render seconds and against spp, log–log, one line
-//! per estimator, with a slope −1 guide (an unbiased estimator's error ∝ 1/time).
+//! per estimator and sampler, with a slope −1 guide (an unbiased estimator's error ∝ 1/time).
 
 use crate::converge::Row;
 use crate::image::write_srgb8_png;
@@ -91,17 +91,22 @@ fn panel(
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()?;
 
-    let mut names: Vec<&str> = Vec::new();
+    let mut names: Vec<(&str, &str)> = Vec::new();
     for r in rows {
-        if !names.contains(&r.estimator) {
-            names.push(r.estimator);
+        if !names.contains(&(r.estimator, r.sampler)) {
+            names.push((r.estimator, r.sampler));
         }
     }
     for (i, name) in names.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
+        let label = if name.1 == "independent" {
+            name.0.to_string()
+        } else {
+            format!("{} + {}", name.0, name.1)
+        };
         let series: Vec<(f64, f64)> = rows
             .iter()
-            .filter(|r| r.estimator == *name)
+            .filter(|r| (r.estimator, r.sampler) == *name)
             .map(|r| (x_of(r), r.relmse))
             .filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0 && *y > 0.0)
             .collect();
@@ -110,7 +115,7 @@ fn panel(
                 series.iter().copied(),
                 colour.stroke_width(2),
             ))?
-            .label(*name)
+            .label(label)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
         chart.draw_series(series.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
     }

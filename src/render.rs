@@ -7,6 +7,7 @@ use anyhow::{Result, anyhow, bail};
 use std::path::Path;
 use std::time::Instant;
 use wavepath_stages::estimator::EstimatorKind;
+use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::world::{BvhKind, World};
 
 /// Settings the user gives on the command line, over the scene file's.
@@ -34,6 +35,8 @@ pub struct Overrides {
     pub pipeline: Option<PipelineKind>,
     /// Whether kernels are specialised to the scene's features.
     pub specialize: Option<bool>,
+    /// Random-number sequence.
+    pub sampler: Option<SamplerKind>,
 }
 
 /// A scene ready to render.
@@ -76,6 +79,7 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
         batch_paths: overrides.batch_paths.unwrap_or(defaults.batch_paths),
         pipeline: overrides.pipeline.unwrap_or(defaults.pipeline),
         specialize: overrides.specialize.unwrap_or(defaults.specialize),
+        sampler: overrides.sampler.unwrap_or(defaults.sampler),
     };
     Ok(Prepared {
         scene,

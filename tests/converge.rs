@@ -77,7 +77,7 @@ fn converge_prints_a_row_per_doubling_pass_and_writes_csv_and_plot() {
     let mut lines = csv.lines();
     assert_eq!(lines.next(), Some(wavepath::converge::CSV_HEADER));
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    let spp: Vec<(&str, &str)> = rows.iter().map(|r| (r[0], r[4])).collect();
+    let spp: Vec<(&str, &str)> = rows.iter().map(|r| (r[0], r[5])).collect();
     assert_eq!(
         spp,
         [
@@ -92,11 +92,11 @@ fn converge_prints_a_row_per_doubling_pass_and_writes_csv_and_plot() {
         ]
     );
     for r in &rows {
-        assert_eq!(r[1], "half-difference", "no reference given");
+        assert_eq!((r[1], r[2]), ("independent", "half-difference"));
     }
     let seconds: Vec<f64> = rows[..4]
         .iter()
-        .map(|r| r[2].parse().expect("seconds"))
+        .map(|r| r[3].parse().expect("seconds"))
         .collect();
     assert!(seconds.windows(2).all(|w| w[1] > w[0]), "{seconds:?}");
     let png = std::fs::read(dir.path().join("c.png")).expect("plot written");

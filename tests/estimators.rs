@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{block_means, render_scene};
+use common::{assert_blocks_agree, render_scene};
 use wavepath_stages::estimator::EstimatorKind;
 
 #[test]
@@ -15,39 +15,6 @@ fn cornell_box_lecture_and_cosine_agree_within_combined_standard_error() {
     let lecture = film_of(EstimatorKind::Lecture, 1);
     let cosine = film_of(EstimatorKind::Cosine, 2);
     assert_blocks_agree(&lecture, &cosine, "cornell-box: lecture vs cosine");
-}
-
-/// Block means (8×8 pixels) of two films compared per channel at 4σ; returns the largest |z|.
-fn assert_blocks_agree(a: &wavepath::film::Film, b: &wavepath::film::Film, label: &str) -> f64 {
-    let mut worst = 0.0f64;
-    for (block, ((ma, sa), (mb, sb))) in
-        block_means(a, 8).iter().zip(&block_means(b, 8)).enumerate()
-    {
-        for c in 0..3 {
-            let se = (sa[c] * sa[c] + sb[c] * sb[c]).sqrt();
-            if se == 0.0 {
-                // Both blocks without variance (e.g. only background): they must be equal.
-                assert_eq!(
-                    ma[c], mb[c],
-                    "{label}, block {block} channel {c}: deterministic blocks differ"
-                );
-                continue;
-            }
-            let z = (ma[c] - mb[c]) / se;
-            worst = worst.max(z.abs());
-            assert!(
-                z.abs() < 4.0,
-                "{label}, block {block} channel {c}: {} vs {} (se {se}, z {z:.2})",
-                ma[c],
-                mb[c]
-            );
-        }
-    }
-    eprintln!(
-        "{label}: largest |z| over {} block-channel comparisons: {worst:.2}",
-        3 * block_means(a, 8).len()
-    );
-    worst
 }
 
 /// MIS, NEE-only (`cosine`) and BSDF-only on the glossy Cornell box: a rough conductor (where

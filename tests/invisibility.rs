@@ -17,7 +17,11 @@ const L: f64 = 1.0;
 fn glass_and_mirror_spheres_vanish_in_a_constant_environment() {
     for estimator in EstimatorKind::ALL {
         let overrides = Overrides {
-            spp: Some(64),
+            // 256 spp, not fewer: under `lecture` (P_RR = 0.8 from the first bounce) a glass
+            // pixel's samples are a skewed mixture of 0 and 1.25^k, and at 64 spp their sample
+            // σ understated the spread (z = 5.0 at one pixel, which gave 0.998 ± 0.008 at
+            // 4096 spp; VALIDATION.md).
+            spp: Some(256),
             width: Some(48),
             height: Some(24),
             threads: Some(2),

@@ -1,6 +1,6 @@
 //! Stage **RR-compact**: Russian roulette, then the survivors packed to the queue's front.
 
-use crate::estimator::Estimator;
+use crate::estimator::{Estimator, MAX_VERTICES};
 use crate::queue::PathQueue;
 use crate::rng::{dim, uniform};
 use glam::Vec3;
@@ -15,13 +15,14 @@ pub struct CompactCounts {
 }
 
 /// After shading vertex `bounce` (0 = the camera ray's hit): ends paths that are no longer
-/// alive, that reached `max_depth` vertices, or that lose Russian roulette (survivors'
+/// alive, that reached `max_depth` vertices (never more than [`MAX_VERTICES`]), or that
+/// lose Russian roulette (survivors'
 /// throughput divided by their survival probability, so the estimate stays unbiased);
 /// packs the survivors, in order, to the front of `paths`. An ended path's radiance is
 /// already in its slot of the sample-radiance buffer.
 pub fn compact<E: Estimator>(bounce: u32, max_depth: u32, paths: &mut PathQueue) -> CompactCounts {
     let n = paths.len();
-    let depth_left = bounce + 1 < max_depth;
+    let depth_left = bounce + 1 < max_depth.min(MAX_VERTICES);
     let mut write = 0;
     for read in 0..n {
         let alive = paths.alive[read]

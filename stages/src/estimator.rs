@@ -78,16 +78,26 @@ pub struct BsdfOnly;
 
 /// First bounce at which the throughput-based estimators play Russian roulette.
 pub const RR_START: u32 = 3;
-/// Cap on their survival probability, so that no path lives forever in a lossless scene.
-pub const RR_MAX: f32 = 0.95;
 
-/// Throughput-based roulette: survive with probability min(max throughput, [`RR_MAX`]).
+/// Paths end after this many vertices whatever the estimator: a guard for scenes where a
+/// path never loses energy nor leaves (a closed lossless mirror box), whose radiance is
+/// infinite anyway. At albedo ρ < 1 what it cuts is at most ρ^65536 of the radiance
+/// (e^-65 at ρ = 0.999).
+pub const MAX_VERTICES: u32 = 1 << 16;
+
+/// Throughput-based roulette: survive with probability min(max throughput, 1), as pbrt-v4
+/// does. Survivors' throughput is divided by it, so it stays near 1 and the second moment
+/// of a path's weight shrinks by ρ per bounce: finite variance for any albedo ρ < 1.
+///
+/// A cap below 1 (wavepath had 0.95, and Mitsuba 3 uses 0.95) makes the variance infinite
+/// once ρ > √cap: each bounce then multiplies the second moment by ρ²/cap > 1
+/// (`tests/stress.rs`, ρ = 0.99 and 0.999).
 #[inline(always)]
 fn throughput_roulette(bounce: u32, throughput: Vec3) -> f32 {
     if bounce < RR_START {
         1.0
     } else {
-        throughput.max_element().min(RR_MAX)
+        throughput.max_element().min(1.0)
     }
 }
 

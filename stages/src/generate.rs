@@ -3,49 +3,66 @@
 use crate::camera::Camera;
 use crate::film::Tile;
 use crate::queue::{PathItem, PathQueue};
-use crate::rng::{dim, path_key, uniform};
+use crate::rng::{SamplerKind, dim, sample_key, uniform2};
 use glam::Vec3;
 
-/// Fills `paths` with the camera rays of samples `first_sample .. first_sample + samples`
-/// of every pixel of `tile`, each uniform within its pixel (a box filter), and zeroes their
-/// entries of the sample-radiance buffer `radiance`.
+/// Which camera samples a batch holds: samples `first_sample .. first_sample + samples` of
+/// every pixel of `tile`, with random numbers from (`seed`, `sampler`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BatchSamples {
+    /// The pixels.
+    pub tile: Tile,
+    /// The first sample index.
+    pub first_sample: u32,
+    /// How many consecutive sample indices of each pixel.
+    pub samples: u32,
+    /// The render's seed.
+    pub seed: u64,
+    /// Where the random numbers come from.
+    pub sampler: SamplerKind,
+}
+
+impl BatchSamples {
+    /// Paths in the batch: pixels × samples.
+    pub fn len(&self) -> usize {
+        self.tile.pixels() * self.samples as usize
+    }
+
+    /// Whether the batch holds no path.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Fills `paths` with the camera rays of `batch`, each uniform within its pixel (a box
+/// filter), and zeroes their entries of the sample-radiance buffer `radiance`.
 ///
 /// Slot `s · pixels + p` holds sample `first_sample + s` of the tile's pixel `p`, so the
 /// accumulate stage can add each pixel's samples in increasing sample order.
 pub fn generate(
     camera: &Camera,
-    tile: Tile,
-    first_sample: u32,
-    samples: u32,
-    seed: u64,
+    batch: &BatchSamples,
     paths: &mut PathQueue,
     radiance: &mut [Vec3],
 ) {
-    let pixels = tile.pixels();
-    let n = pixels * samples as usize;
+    let n = batch.len();
     paths.set_len(n);
     for slot in 0..n {
-        paths.set(slot, camera_path(camera, tile, first_sample, seed, slot));
+        paths.set(slot, camera_path(camera, batch, slot));
     }
     radiance[..n].fill(Vec3::ZERO);
 }
 
-/// The camera path in batch slot `slot` of `tile`: slots run over the tile's pixels for
-/// sample `first_sample`, then for the next sample, and so on.
+/// The camera path in slot `slot` of `batch`: slots run over the tile's pixels for sample
+/// `first_sample`, then for the next sample, and so on.
 #[inline(always)]
-pub fn camera_path(
-    camera: &Camera,
-    tile: Tile,
-    first_sample: u32,
-    seed: u64,
-    slot: usize,
-) -> PathItem {
-    let pixels = tile.pixels();
-    let (x, y) = tile.pixel(slot % pixels);
-    let sample = first_sample + (slot / pixels) as u32;
-    let key = path_key(seed, y * camera.width() + x, sample);
-    let fx = x as f32 + uniform(key, dim::PIXEL_X);
-    let fy = y as f32 + uniform(key, dim::PIXEL_Y);
+pub fn camera_path(camera: &Camera, batch: &BatchSamples, slot: usize) -> PathItem {
+    let pixels = batch.tile.pixels();
+    let (x, y) = batch.tile.pixel(slot % pixels);
+    let sample = batch.first_sample + (slot / pixels) as u32;
+    let key = sample_key(batch.sampler, batch.seed, y * camera.width() + x, sample);
+    let [jx, jy] = uniform2(key, dim::PIXEL_X);
+    let (fx, fy) = (x as f32 + jx, y as f32 + jy);
     PathItem {
         origin: camera.origin(),
         direction: camera.direction(fx, fy),

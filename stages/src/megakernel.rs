@@ -9,10 +9,9 @@
 
 use crate::compact::survives_roulette;
 use crate::escape::escaped_radiance;
-use crate::estimator::Estimator;
+use crate::estimator::{Estimator, MAX_VERTICES};
 use crate::features::FeatureSet;
-use crate::film::Tile;
-use crate::generate::camera_path;
+use crate::generate::{BatchSamples, camera_path};
 use crate::shade::shade_vertex;
 use crate::world::World;
 use glam::Vec3;
@@ -34,22 +33,18 @@ pub struct PathLoopCounts {
     pub dielectric_events: usize,
 }
 
-/// Traces the batch the generate stage would make from (`tile`, `first_sample`,
-/// `samples`, `seed`), one path at a time, writing each path's radiance to
+/// Traces the batch the generate stage would make from `batch`, one path at a time, writing each path's radiance to
 /// `radiance[slot]` exactly as the wavefront's stages do.
 pub fn trace_paths<E: Estimator, F: FeatureSet>(
     world: &World,
-    tile: Tile,
-    first_sample: u32,
-    samples: u32,
-    seed: u64,
+    batch: &BatchSamples,
     max_depth: u32,
     radiance: &mut [Vec3],
 ) -> PathLoopCounts {
     let mut counts = PathLoopCounts::default();
-    let n = tile.pixels() * samples as usize;
+    let n = batch.len();
     for (slot, gathered) in radiance.iter_mut().enumerate().take(n) {
-        let mut path = camera_path(&world.camera, tile, first_sample, seed, slot);
+        let mut path = camera_path(&world.camera, batch, slot);
         *gathered = Vec3::ZERO;
         let mut bounce = 0;
         loop {
@@ -75,7 +70,7 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
                 }
             }
             let goes_on = path.alive
-                && bounce + 1 < max_depth
+                && bounce + 1 < max_depth.min(MAX_VERTICES)
                 && survives_roulette::<E>(bounce, path.key, &mut path.throughput);
             if !goes_on {
                 break;

@@ -8,6 +8,14 @@
 //! The mixer is the SplitMix64 finalizer (Steele, Lea, Flood, OOPSLA 2014; constants of
 //! Stafford's "variant 13"), a bijection on 64-bit words with full avalanche, so distinct
 //! counters never share a key and neighbouring counters are decorrelated.
+//!
+//! Two samplers share that interface. `independent` hashes (key, dimension). `sobol` draws
+//! the decisions that come in pairs (pixel jitter, point on the light, direction, …) as 2D
+//! points of an Owen-scrambled Sobol sequence (Burley, JCGT 2020, via the `sobol_burley`
+//! crate), indexed by the sample index and padded: each pair of dimensions of each pixel
+//! has its own scramble and shuffle, seeded by a hash of (seed, pixel, pair). It is still
+//! a pure function of (seed, pixel, sample, dimension). The key says which sampler made it
+//! (its top bit), so the kernels need no extra parameter.
 
 /// Multiplier that spreads consecutive dimension counters over the 64-bit space
 /// (2^64 / golden ratio, as in SplitMix64).
@@ -24,12 +32,52 @@ pub fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The key of one path: everything that identifies it, hashed once at generation so that
-/// each later random number costs one mix.
+/// Which sequence a path's random numbers come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SamplerKind {
+    /// Independent uniform numbers: a hash of (seed, pixel, sample, dimension).
+    #[default]
+    Independent,
+    /// Owen-scrambled Sobol points, padded in pairs of dimensions, for the first
+    /// [`SOBOL_SAMPLES`] samples of each pixel; independent numbers after that.
+    Sobol,
+}
+
+impl SamplerKind {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SamplerKind::Independent => "independent",
+            SamplerKind::Sobol => "sobol",
+        }
+    }
+}
+
+/// Samples per pixel the Sobol sequence covers (`sobol_burley`'s limit, 2^16).
+pub const SOBOL_SAMPLES: u32 = 1 << 16;
+
+/// The top bit of a key marks a Sobol path.
+const SOBOL_FLAG: u64 = 1 << 63;
+
+/// The key of one independent path: everything that identifies it, hashed once at
+/// generation so that each later random number costs one mix.
 #[inline(always)]
 pub fn path_key(seed: u64, pixel: u32, sample: u32) -> u64 {
     let pixel_sample = (u64::from(pixel) << 32) | u64::from(sample);
-    mix64(mix64(seed ^ SEED_SALT) ^ pixel_sample)
+    mix64(mix64(seed ^ SEED_SALT) ^ pixel_sample) & !SOBOL_FLAG
+}
+
+/// The key of one path under `sampler`. A Sobol key keeps the sample index in its low 32
+/// bits (the sequence index) and 31 bits of a (seed, pixel) hash above it.
+#[inline(always)]
+pub fn sample_key(sampler: SamplerKind, seed: u64, pixel: u32, sample: u32) -> u64 {
+    match sampler {
+        SamplerKind::Independent => path_key(seed, pixel, sample),
+        SamplerKind::Sobol => {
+            let pixel_hash = mix64(mix64(seed ^ SEED_SALT) ^ u64::from(pixel)) >> 33;
+            SOBOL_FLAG | (pixel_hash << 32) | u64::from(sample)
+        }
+    }
 }
 
 /// The uniform number in [0, 1) of dimension `dim` of the path with key `key`.
@@ -37,8 +85,48 @@ pub fn path_key(seed: u64, pixel: u32, sample: u32) -> u64 {
 /// 24 bits: every value is exactly representable as an f32 and strictly below 1.
 #[inline(always)]
 pub fn uniform(key: u64, dim: u32) -> f32 {
+    if key & SOBOL_FLAG != 0 && (key as u32) < SOBOL_SAMPLES {
+        return sobol(key, dim);
+    }
     let bits = mix64(key ^ (u64::from(dim) + 1).wrapping_mul(GOLDEN_GAMMA));
     (bits >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+/// Dimensions `dim` and `dim + 1`, a pair the Sobol sampler draws as one 2D point (see
+/// [`dim::sobol_pair`]) in one call: the same numbers as two [`uniform`] calls.
+#[inline(always)]
+pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
+    if key & SOBOL_FLAG != 0 && (key as u32) < SOBOL_SAMPLES {
+        let (pair, component) = dim::sobol_pair(dim);
+        debug_assert!(component == 0 && dim::sobol_pair(dim + 1) == (pair, 1));
+        let [u, v, _, _] = sobol_burley::sample_4d(key as u32, 0, sobol_scramble(key, pair));
+        return [u, v].map(below_one);
+    }
+    [uniform(key, dim), uniform(key, dim + 1)]
+}
+
+/// The seed of pair `pair`'s scramble and shuffle for the Sobol key `key`.
+#[inline(always)]
+fn sobol_scramble(key: u64, pair: u32) -> u32 {
+    mix64((key >> 32) ^ (u64::from(pair) + 1).wrapping_mul(GOLDEN_GAMMA)) as u32
+}
+
+/// Keeps the crate's f32 (which could round up to 1.0 in theory) in [0, 1).
+#[inline(always)]
+fn below_one(u: f32) -> f32 {
+    u.min(1.0 - f32::EPSILON / 2.0)
+}
+
+/// Dimension `dim` of a Sobol key: component `c` of the 2D point of pair `p`, where
+/// [`dim::sobol_pair`] groups the dimensions that are used together.
+#[inline(always)]
+fn sobol(key: u64, dim: u32) -> f32 {
+    let (pair, component) = dim::sobol_pair(dim);
+    below_one(sobol_burley::sample(
+        key as u32,
+        component,
+        sobol_scramble(key, pair),
+    ))
 }
 
 /// How a path's dimensions are laid out: the camera's first, then a fixed block per bounce.
@@ -76,6 +164,28 @@ pub mod dim {
     pub const fn at_bounce(bounce: u32, which: u32) -> u32 {
         CAMERA_DIMS + bounce * PER_BOUNCE + which
     }
+
+    /// The Sobol sampler's (pair, component) for dimension `dim`: the decisions that form
+    /// a 2D sample (pixel x/y, the point on the light, the direction) share a pair, so
+    /// they get the sequence's 2D stratification; the rest are paired among themselves.
+    #[inline(always)]
+    pub const fn sobol_pair(dim: u32) -> (u32, u32) {
+        if dim < CAMERA_DIMS {
+            return (0, dim);
+        }
+        let bounce = (dim - CAMERA_DIMS) / PER_BOUNCE;
+        let (slot, component) = match (dim - CAMERA_DIMS) % PER_BOUNCE {
+            LIGHT_U => (0, 0),
+            LIGHT_V => (0, 1),
+            DIRECTION_U => (1, 0),
+            DIRECTION_V => (1, 1),
+            LIGHT_SELECT => (2, 0),
+            ROULETTE => (2, 1),
+            LOBE => (3, 0),
+            _ => (3, 1),
+        };
+        (1 + bounce * 4 + slot, component)
+    }
 }
 
 #[cfg(test)]
@@ -89,6 +199,44 @@ mod tests {
             let u = uniform(key, d);
             assert!((0.0..1.0).contains(&u));
             assert_eq!(u.to_bits(), uniform(key, d).to_bits());
+        }
+    }
+
+    #[test]
+    fn uniform2_gives_the_numbers_of_two_uniform_calls() {
+        for sampler in [SamplerKind::Independent, SamplerKind::Sobol] {
+            for sample in [0, 1, 77, SOBOL_SAMPLES + 3] {
+                let key = sample_key(sampler, 9, 1234, sample);
+                for first in [dim::PIXEL_X, dim::at_bounce(2, dim::LIGHT_U)] {
+                    let [u, v] = uniform2(key, first);
+                    assert_eq!(u.to_bits(), uniform(key, first).to_bits());
+                    assert_eq!(v.to_bits(), uniform(key, first + 1).to_bits());
+                }
+            }
+        }
+    }
+
+    /// The first 2^k points of a pair of an Owen-scrambled Sobol sequence form a (0, k, 2)-net:
+    /// each of the 16 × 16 cells holds exactly one of 256 points, in every pair of every pixel.
+    #[test]
+    fn sobol_pairs_are_stratified() {
+        for pixel in [0, 5, 99_999] {
+            for first in [
+                dim::PIXEL_X,
+                dim::at_bounce(0, dim::LIGHT_U),
+                dim::at_bounce(3, dim::DIRECTION_U),
+            ] {
+                let mut cells = [0u32; 256];
+                for sample in 0..256 {
+                    let [u, v] = uniform2(sample_key(SamplerKind::Sobol, 4, pixel, sample), first);
+                    assert!((0.0..1.0).contains(&u) && (0.0..1.0).contains(&v));
+                    cells[(u * 16.0) as usize * 16 + (v * 16.0) as usize] += 1;
+                }
+                assert!(
+                    cells.iter().all(|&c| c == 1),
+                    "pixel {pixel}, dimension {first}"
+                );
+            }
         }
     }
 

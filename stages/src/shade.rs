@@ -29,7 +29,7 @@ use crate::features::FeatureSet;
 use crate::queue::{
     EscapedItem, EscapedQueue, HitQueue, PathItem, PathQueue, ShadowItem, ShadowQueue,
 };
-use crate::rng::{dim, uniform};
+use crate::rng::{dim, uniform, uniform2};
 use crate::surface::{SurfacePoint, hit_point, offset_origin};
 use crate::warp::{UNIFORM_HEMISPHERE_PDF, orthonormal_basis, uniform_hemisphere};
 use crate::world::{NO_HIT, World};
@@ -208,7 +208,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     // dω = cos θ' dA / |x' − p|² turns into light_pdf per solid angle.
     if E::NEE && !bsdf.is_delta_among::<F>() {
         let u_select = uniform(key, d(dim::LIGHT_SELECT));
-        let u_point = Vec2::new(uniform(key, d(dim::LIGHT_U)), uniform(key, d(dim::LIGHT_V)));
+        let u_point = Vec2::from(uniform2(key, d(dim::LIGHT_U)));
         let light = if F::ENVIRONMENT && (u_select < environment_selection || lights.is_empty()) {
             world.environment.as_ref().map(|environment| {
                 let s = environment.sample(u_point);
@@ -274,10 +274,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     }
 
     // Contribution from other reflectors: one continuation direction.
-    let u = Vec2::new(
-        uniform(key, d(dim::DIRECTION_U)),
-        uniform(key, d(dim::DIRECTION_V)),
-    );
+    let u = Vec2::from(uniform2(key, d(dim::DIRECTION_U)));
     vertex.dielectric =
         kinds::has(F::KINDS, kinds::DIELECTRIC) && matches!(bsdf, Bsdf::Dielectric { .. });
     let sample = if E::UNIFORM_HEMISPHERE && !bsdf.is_delta_among::<F>() {

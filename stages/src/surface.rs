@@ -9,14 +9,14 @@
 //!   computes t from the triangle's vertex coordinates: a point near the centre of a large
 //!   triangle inherits the error of its large vertices (a floor with corners at ±1000 gives
 //!   ~1e-3, while the point's coordinates are ~0 and, on the plane y = 0, its own y is exact);
-//! - then a fixed number of float ulps along the normal, with an absolute floor near the
-//!   origin where ulps vanish (Wächter and Binder, "A Fast and Robust Method for Avoiding
-//!   Self-Intersection", Ray Tracing Gems, ch. 6), which covers the error of the next
-//!   intersection test.
+//! - then a margin along the normal after Wächter and Binder ("A Fast and Robust Method for
+//!   Avoiding Self-Intersection", Ray Tracing Gems, ch. 6): their 256 ulps of the point's
+//!   coordinates, but never more than 256 ulps of the triangle's extent, so that the offset
+//!   does not grow with the distance from the origin, and without their absolute floor.
 //!
 //! With the second alone, 5 % of the shadow rays from a 2000-unit floor re-hit it
-//! (`tests/environment.rs`); with the first alone, a point exactly on an axis plane through
-//! the origin has a zero error box.
+//! (`tests/environment.rs`). The γ₁₆ term keeps the box from vanishing for a point exactly
+//! on an axis plane through the origin.
 
 use glam::Vec3;
 
@@ -36,6 +36,8 @@ pub struct SurfacePoint {
     pub error: Vec3,
     /// Barycentric weights of the triangle's vertices (v0, v1, v2).
     pub barycentric: Vec3,
+    /// The triangle's size: the largest coordinate difference between its vertices.
+    pub extent: f32,
 }
 
 /// Where the ray (`origin`, `direction`) meets the plane of triangle (v0, v1, v2),
@@ -67,18 +69,27 @@ pub fn point_from_barycentric(v: [Vec3; 3], b1: f32, b2: f32) -> SurfacePoint {
         position: p0 + p1 + p2,
         error: gamma(7) * (p0.abs() + p1.abs() + p2.abs()) + Vec3::splat(gamma(16) * vertex_scale),
         barycentric: Vec3::new(b0, b1, b2),
+        extent: (v[1] - v[0])
+            .abs()
+            .max((v[2] - v[0]).abs())
+            .max((v[2] - v[1]).abs())
+            .max_element(),
     }
 }
 
-/// Below this magnitude a coordinate is offset by an absolute amount (ulps are too small).
-const ORIGIN_REGION: f32 = 1.0 / 32.0;
-/// The absolute offset used near the origin, per unit of normal.
-const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-/// The offset in ulps, per unit of normal.
-const INT_SCALE: f32 = 256.0;
+/// The margin beyond the error box, in units of f32 epsilon × min(the point's largest
+/// coordinate, the triangle's extent). Wächter and Binder step 256 ulps of the point's
+/// coordinates, which grows with the distance from the origin (2 units at 1e5: a Cornell
+/// box moved 1e5 away spawned every ray outside itself), and add an absolute 1/65536 near
+/// the origin (7 % of a Cornell box scaled by 1e-4, which let light through its walls).
+/// Bounding the step by the triangle's extent keeps it within the geometry's own scale,
+/// and dropping the floor leaves the error box to do the work near the origin
+/// (`tests/stress.rs`).
+const EXTENT_ULPS: f32 = 256.0;
 
 /// `point` moved off its surface to the side of the unit normal `normal` that `towards`
-/// points into: out of its error box, then a fixed number of ulps further.
+/// points into: out of its error box, then a margin of [`EXTENT_ULPS`] ulps of the
+/// smaller of its coordinates and the triangle's extent.
 #[inline(always)]
 pub fn offset_origin(point: &SurfacePoint, normal: Vec3, towards: Vec3) -> Vec3 {
     let n = if towards.dot(normal) < 0.0 {
@@ -86,22 +97,15 @@ pub fn offset_origin(point: &SurfacePoint, normal: Vec3, towards: Vec3) -> Vec3 
     } else {
         normal
     };
-    let position = point.position + normal.abs().dot(point.error) * n;
-    let mut out = position;
-    for axis in 0..3 {
-        let p = position[axis];
-        let ulps = (INT_SCALE * n[axis]) as i32;
-        let stepped =
-            f32::from_bits(
-                (p.to_bits() as i32).wrapping_add(if p < 0.0 { -ulps } else { ulps }) as u32,
-            );
-        out[axis] = if p.abs() < ORIGIN_REGION {
-            p + FLOAT_SCALE * n[axis]
-        } else {
-            stepped
-        };
-    }
-    out
+    // The point's magnitude, or its error where that is larger (a point at the origin).
+    let magnitude = point
+        .position
+        .abs()
+        .max_element()
+        .max(point.error.max_element());
+    let scale = magnitude.min(point.extent);
+    let distance = normal.abs().dot(point.error) + EXTENT_ULPS * f32::EPSILON * scale;
+    point.position + distance * n
 }
 
 #[cfg(test)]

@@ -138,7 +138,9 @@ pub fn pooled_mean(film: &Film) -> ([f64; 3], [f64; 3]) {
         n += f64::from(count);
     });
     let mean = sum.map(|s| s / n);
-    let se = [0, 1, 2].map(|c| ((sum_sq[c] / n - mean[c] * mean[c]) * n / (n - 1.0) / n).sqrt());
+    // Rounding can make a near-zero variance slightly negative: clamp it.
+    let se = [0, 1, 2]
+        .map(|c| ((sum_sq[c] / n - mean[c] * mean[c]).max(0.0) * n / (n - 1.0) / n).sqrt());
     (mean, se)
 }
 
@@ -236,4 +238,37 @@ pub fn textured_floor(dir: &Path, kd: [f32; 3], texel: [u8; 3]) {
          [environment]\nradiance = [1, 1, 1]\n[[mesh]]\nobj = \"floor.obj\"\n",
     )
     .expect("write");
+}
+
+/// Block means (8×8 pixels) of two films compared per channel at 4σ; returns the largest |z|.
+pub fn assert_blocks_agree(a: &Film, b: &Film, label: &str) -> f64 {
+    let mut worst = 0.0f64;
+    for (block, ((ma, sa), (mb, sb))) in
+        block_means(a, 8).iter().zip(&block_means(b, 8)).enumerate()
+    {
+        for c in 0..3 {
+            let se = (sa[c] * sa[c] + sb[c] * sb[c]).sqrt();
+            if se == 0.0 {
+                // Both blocks without variance (e.g. only background): they must be equal.
+                assert_eq!(
+                    ma[c], mb[c],
+                    "{label}, block {block} channel {c}: deterministic blocks differ"
+                );
+                continue;
+            }
+            let z = (ma[c] - mb[c]) / se;
+            worst = worst.max(z.abs());
+            assert!(
+                z.abs() < 4.0,
+                "{label}, block {block} channel {c}: {} vs {} (se {se}, z {z:.2})",
+                ma[c],
+                mb[c]
+            );
+        }
+    }
+    eprintln!(
+        "{label}: largest |z| over {} block-channel comparisons: {worst:.2}",
+        3 * block_means(a, 8).len()
+    );
+    worst
 }
