@@ -8,13 +8,14 @@ use crate::lights::{LightTriangle, Lights, triangle_area};
 use crate::texture::Texture;
 use crate::watertight::ShearedRay;
 use glam::{Vec2, Vec3, Vec3A};
-use obvhs::BvhBuildParams;
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
-use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::bvh2::builder::build_bvh2;
 use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::cwbvh::builder::build_cwbvh;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
+use obvhs::{Boundable, BvhBuildParams};
 use std::time::{Duration, Instant};
 
 /// Triangle index of a ray that hit nothing.
@@ -201,16 +202,17 @@ impl World {
             })
             .collect();
         let start = Instant::now();
+        let padded: Vec<PaddedTriangle> = tris.iter().map(|t| PaddedTriangle(*t)).collect();
         let mut core = Duration::ZERO;
         let params = BvhBuildParams::medium_build();
         let (accel, order) = match kind {
             BvhKind::Wide => {
-                let bvh = build_cwbvh_from_tris(&tris, params, &mut core);
+                let bvh = build_cwbvh(&padded, params, &mut core);
                 let order = bvh.primitive_indices.clone();
                 (Accel::Wide(bvh), order)
             }
             BvhKind::Binary => {
-                let bvh = build_bvh2_from_tris(&tris, params, &mut core);
+                let bvh = build_bvh2(&padded, params, &mut core);
                 let order = bvh.primitive_indices.clone();
                 (Accel::Binary(bvh), order)
             }
@@ -310,6 +312,32 @@ impl World {
         !match &self.accel {
             Accel::Wide(bvh) => bvh.ray_traverse_miss(ray, test),
             Accel::Binary(bvh) => bvh.ray_traverse_miss(ray, test),
+        }
+    }
+}
+
+/// A triangle whose bounding box is padded for the BVH by a few ulps of its own size and
+/// position.
+///
+/// A ray aimed exactly at a vertex or an edge meets the boxes of the triangles that share it
+/// on their boundary, in a single point or a zero-length interval, and the slab test's
+/// rounding then drops it: with obvhs's exact boxes, 123 (CWBVH) and 2029 (BVH2) of 5·10⁶
+/// such rays left a closed sphere (`tests/watertight.rs`), although the triangle test is
+/// watertight. Padding by 4 ε of max(coordinate magnitude, box extent) covers the slab
+/// test's relative error (Ize, "Robust BVH Ray Traversal", JCGT 2013) without a fixed
+/// epsilon.
+#[derive(Clone, Copy, Debug)]
+struct PaddedTriangle(Triangle);
+
+impl Boundable for PaddedTriangle {
+    fn aabb(&self) -> Aabb {
+        let tight = self.0.aabb();
+        let magnitude = tight.min.abs().max(tight.max.abs()).max_element();
+        let extent = (tight.max - tight.min).max_element();
+        let pad = Vec3A::splat(4.0 * f32::EPSILON * magnitude.max(extent));
+        Aabb {
+            min: tight.min - pad,
+            max: tight.max + pad,
         }
     }
 }
