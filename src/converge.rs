@@ -2,7 +2,6 @@
 //! every pass against a reference, or, without one, estimated from two independent halves.
 
 use crate::compare::compare;
-use crate::film::Film;
 use crate::image::Image;
 use crate::pipeline::{RenderSettings, film_for, render_samples};
 use anyhow::Result;
@@ -105,7 +104,7 @@ pub fn converge(
     budget: Budget,
     mut on_row: impl FnMut(&Row),
 ) -> Result<Vec<Row>> {
-    let mut film: Film = film_for(world, settings, true);
+    let mut film = film_for(world, settings, true);
     let (mut seconds, mut compare_seconds, mut rays) = (0.0, 0.0, 0);
     let mut spp = 0;
     let mut rows = Vec::new();

@@ -189,9 +189,9 @@ fn trace_batch(
     q: &mut Queues,
 ) -> usize {
     let len = range.len();
-    q.paths.set_len(len);
     match set.query {
         Query::Closest => {
+            q.paths.set_len(len);
             q.paths.origin[..len].copy_from_slice(&set.origins[range.clone()]);
             q.paths.direction[..len].copy_from_slice(&set.directions[range]);
             intersect(world, &q.paths, &mut q.hits);

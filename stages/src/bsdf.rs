@@ -166,17 +166,16 @@ impl Bsdf {
     /// the caller guarantees there is none).
     #[inline(always)]
     pub fn eval_among<K: KindSet>(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        // Every non-delta BSDF here only reflects: nothing for directions on opposite sides
+        // (and delta BSDFs are 0 anyway).
+        if wo.z * wi.z <= 0.0 {
+            return Vec3::ZERO;
+        }
         match *self {
             Bsdf::Lambertian { reflectance } if has(K::KINDS, kinds::LAMBERTIAN) => {
-                if wo.z * wi.z <= 0.0 {
-                    return Vec3::ZERO;
-                }
                 reflectance * (FRAC_1_PI * wi.z.abs())
             }
             Bsdf::Conductor { reflectance, alpha } if has(K::KINDS, kinds::CONDUCTOR) => {
-                if wo.z * wi.z <= 0.0 {
-                    return Vec3::ZERO;
-                }
                 let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
                 let m = (wo + wi).normalize();
                 let f = ggx_d(m, alpha) * ggx_g2(wo, wi, alpha) / (4.0 * wo.z * wi.z);
@@ -187,9 +186,6 @@ impl Bsdf {
                 specular,
                 alpha,
             } if has(K::KINDS, kinds::PLASTIC) => {
-                if wo.z * wi.z <= 0.0 {
-                    return Vec3::ZERO;
-                }
                 // The coat handles the two-sided flip itself; the diffuse term uses |cos|.
                 coat(specular, alpha).eval(wo, wi)
                     + ashikhmin_shirley_diffuse(diffuse, specular, wo.z, wi.z) * wi.z.abs()
@@ -208,17 +204,14 @@ impl Bsdf {
     /// [`Bsdf::pdf`] compiled for the kinds in `K` only.
     #[inline(always)]
     pub fn pdf_among<K: KindSet>(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if wo.z * wi.z <= 0.0 {
+            return 0.0;
+        }
         match *self {
             Bsdf::Lambertian { .. } if has(K::KINDS, kinds::LAMBERTIAN) => {
-                if wo.z * wi.z <= 0.0 {
-                    return 0.0;
-                }
                 cosine_hemisphere_pdf(wi.z.abs())
             }
             Bsdf::Conductor { alpha, .. } if has(K::KINDS, kinds::CONDUCTOR) => {
-                if wo.z * wi.z <= 0.0 {
-                    return 0.0;
-                }
                 let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
                 visible_normal_reflection_pdf(wo, (wo + wi).normalize(), alpha)
             }
@@ -227,9 +220,6 @@ impl Bsdf {
                 specular,
                 alpha,
             } if has(K::KINDS, kinds::PLASTIC) => {
-                if wo.z * wi.z <= 0.0 {
-                    return 0.0;
-                }
                 let p = plastic_specular_probability(diffuse, specular);
                 p * coat(specular, alpha).pdf(wo, wi)
                     + (1.0 - p) * cosine_hemisphere_pdf(wi.z.abs())
