@@ -24,7 +24,14 @@ pub struct Comparison {
     pub reference_mean: [f64; 3],
     /// Pixels compared.
     pub pixels: usize,
+    /// Share of the relMSE's sum carried by the worst [`FIREFLY_FRACTION`] of the pixels
+    /// (at least one): near that fraction for evenly spread noise, near 1 when a few
+    /// fireflies make the error.
+    pub firefly_share: f64,
 }
+
+/// The fraction of pixels, worst first, whose share of the error [`Comparison`] reports.
+pub const FIREFLY_FRACTION: f64 = 1e-3;
 
 /// Compares `image` with `reference` over the pixels where `keep(reference pixel)` holds.
 pub fn compare_where(
@@ -34,20 +41,24 @@ pub fn compare_where(
 ) -> Result<Comparison> {
     image.check_same_size(reference)?;
     let (mut se, mut rel, mut n) = (0.0f64, 0.0f64, 0usize);
+    let mut rel_per_pixel = Vec::with_capacity(image.pixels.len());
     let (mut sum_a, mut sum_b) = ([0.0f64; 3], [0.0f64; 3]);
     for (a, b) in image.pixels.iter().zip(&reference.pixels) {
         if !keep(*b) {
             continue;
         }
         n += 1;
+        let mut pixel_rel = 0.0;
         for c in 0..3 {
             let (a, b) = (f64::from(a[c]), f64::from(b[c]));
             let d = a - b;
             se += d * d;
-            rel += d * d / (b * b + REL_MSE_EPSILON);
+            pixel_rel += d * d / (b * b + REL_MSE_EPSILON);
             sum_a[c] += a;
             sum_b[c] += b;
         }
+        rel += pixel_rel;
+        rel_per_pixel.push(pixel_rel);
     }
     let count = n.max(1) as f64;
     let mean = sum_a.map(|s| s / count);
@@ -62,7 +73,20 @@ pub fn compare_where(
         mean,
         reference_mean,
         pixels: n,
+        firefly_share: worst_share(&mut rel_per_pixel, rel),
     })
+}
+
+/// The share of `total` (the sum of `errors`) carried by the worst [`FIREFLY_FRACTION`] of
+/// `errors`, which it reorders.
+fn worst_share(errors: &mut [f64], total: f64) -> f64 {
+    if errors.is_empty() || total <= 0.0 {
+        return 0.0;
+    }
+    let worst = ((errors.len() as f64 * FIREFLY_FRACTION).ceil() as usize).max(1);
+    let first_worst = errors.len() - worst;
+    errors.select_nth_unstable_by(first_worst, f64::total_cmp);
+    errors[first_worst..].iter().sum::<f64>() / total
 }
 
 /// Compares `image` with `reference` over every pixel.
@@ -91,5 +115,21 @@ mod tests {
         assert!((c.relmse - 0.25 / 0.26 / 2.0).abs() < 1e-12);
         assert!((c.bias[0] - 0.25).abs() < 1e-12);
         assert!((c.relative_bias[1] - 1.0).abs() < 1e-12);
+        assert_eq!(
+            c.firefly_share, 1.0,
+            "one of two pixels carries all the error"
+        );
+    }
+
+    #[test]
+    fn firefly_share_is_the_worst_pixels_share_of_the_error() {
+        let mut errors: Vec<f64> = (0..2000).map(|_| 1.0).collect();
+        errors[7] = 998.0;
+        errors[1500] = 1000.0;
+        // 2 of 2000 pixels are the worst 0.1 %: (998 + 1000) of 3996.
+        let share = worst_share(&mut errors, 3996.0);
+        assert!((share - 1998.0 / 3996.0).abs() < 1e-12);
+        let mut even = vec![2.0; 5000];
+        assert!((worst_share(&mut even, 10000.0) - 5.0 * 2.0 / 10000.0).abs() < 1e-12);
     }
 }

@@ -36,7 +36,8 @@ enum Command {
     /// --reference, or without one estimated from the even and odd samples' halves.
     Converge(ConvergeArgs),
     /// Compare an image with a reference: RMSE, relMSE = mean of (a−b)²/(b²+0.01) over
-    /// pixels and channels (B is the reference), and per-channel mean bias.
+    /// pixels and channels (B is the reference), per-channel mean bias, and the share of the
+    /// relMSE carried by the worst 0.1 % of pixels (fireflies).
     Compare(CompareArgs),
     /// Generate a procedural mesh as an OBJ file (reproducible: the same arguments give the
     /// same bytes).
@@ -661,5 +662,10 @@ fn print_comparison(label: &str, c: &wavepath::compare::Comparison, reference: &
         100.0 * c.relative_bias[1],
         c.bias[2],
         100.0 * c.relative_bias[2]
+    );
+    println!(
+        "  fireflies: the worst {}% of pixels carry {:.1}% of the relMSE",
+        100.0 * wavepath::compare::FIREFLY_FRACTION,
+        100.0 * c.firefly_share
     );
 }

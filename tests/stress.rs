@@ -8,9 +8,10 @@ use common::{
     scene_path,
 };
 use glam::{DVec3, Vec3};
-use wavepath::pipeline::{RenderSettings, render};
+use wavepath::pipeline::{PipelineKind, RenderSettings, render};
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::accumulate::accumulate;
+use wavepath_stages::bsdf::Bsdf;
 use wavepath_stages::camera::Camera;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::film::{FilmTile, Tile};
@@ -180,11 +181,47 @@ fn high_albedo_furnace_stays_unbiased() {
     }
 }
 
-/// Case 4: the Cornell box scaled by 1e-4 and by 1e4 renders the image of the original box
-/// (block means within their combined standard error): ray offsets scale with the hit
-/// point's rounding error, not with a fixed epsilon. The third variant, the box moved
-/// 1e5 away, does not pass yet and is not tested: its red-wall block comes out 17 % dark
-/// (z = 10; VALIDATION.md, "Stress cases").
+/// Case 3: the Cornell box with its light shrunk to 1e-3 of its area and its radiance raised
+/// 1000× (`scenes/stress/cornell-tiny-light`). No sample is NaN or infinite, and MIS, whose
+/// emitter hits now carry radiance 18 387 times a small weight, agrees with NEE alone block
+/// by block. (NEE's unbiasedness for tiny lights against an exact answer is case 1; the share
+/// of the error in fireflies is in VALIDATION.md.)
+#[test]
+fn tiny_intense_light_gives_finite_samples_and_mis_agrees_with_nee_alone() {
+    let film_of = |estimator, seed| {
+        let overrides = Overrides {
+            spp: Some(256),
+            width: Some(32),
+            height: Some(32),
+            threads: Some(2),
+            seed: Some(seed),
+            estimator: Some(estimator),
+            ..Default::default()
+        };
+        let prepared = prepare(
+            &scene_path("stress/cornell-tiny-light/scene.toml"),
+            &overrides,
+            |_| {},
+        )
+        .expect("loads");
+        let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
+        assert_eq!(out.film.dropped(), 0, "{estimator:?}: NaN or Inf samples");
+        out.film
+    };
+    let mis = film_of(EstimatorKind::Mis, 1);
+    let nee = film_of(EstimatorKind::Cosine, 2);
+    assert_blocks_agree(&mis, &nee, "tiny light: mis vs cosine");
+}
+
+/// Case 4: the Cornell box scaled by 1e-4 and by 1e4, and moved 1e5 away along every axis,
+/// renders the image of the box at the origin (block means within their combined standard
+/// error): ray offsets scale with the hit point's rounding error and the triangle's size, not
+/// with a fixed epsilon or the distance from the origin.
+///
+/// f32 cannot hold the box's vertices 1e5 away: they snap to a grid of 1/128 (the light's
+/// area changes by 0.8 %). So each variant is compared with the box whose vertices went
+/// there and back (`moved`, then `back`, both in f32; the way back from 1e5 is exact): the
+/// same geometry, at the origin.
 #[test]
 fn cornell_box_is_invariant_to_scale_and_offset() {
     let overrides = Overrides {
@@ -196,17 +233,15 @@ fn cornell_box_is_invariant_to_scale_and_offset() {
     };
     let prepared =
         prepare(&scene_path("cornell-box/scene.toml"), &overrides, |_| {}).expect("loads");
-    let original = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
     let view = prepared.scene.view;
-    for (scale, offset) in [(1e-4f32, Vec3::ZERO), (1e4, Vec3::ZERO)] {
-        let moved = |p: Vec3| p * scale + offset;
+    let render_mapped = |map: &dyn Fn(Vec3) -> Vec3, seed: u64| {
         let mut input = prepared.scene.input.clone();
         for t in &mut input.triangles {
-            t.positions = t.positions.map(moved);
+            t.positions = t.positions.map(map);
         }
         let camera = Camera::look_at(
-            moved(view.origin),
-            moved(view.target),
+            map(view.origin),
+            map(view.target),
             view.up,
             view.vfov,
             32,
@@ -215,16 +250,151 @@ fn cornell_box_is_invariant_to_scale_and_offset() {
         .expect("camera");
         let world = World::build(&input, camera, BvhKind::Wide).expect("world");
         let settings = RenderSettings {
-            seed: prepared.settings.seed + 1,
+            seed,
             ..prepared.settings
         };
         let out = render(&world, &settings, |_| {}).expect("renders");
         assert_eq!(out.film.dropped(), 0);
+        out.film
+    };
+    for (scale, offset) in [
+        (1e-4f32, Vec3::ZERO),
+        (1e4, Vec3::ZERO),
+        (1.0, Vec3::splat(1e5)),
+    ] {
+        let moved = |p: Vec3| p * scale + offset;
+        let back = |p: Vec3| (p - offset) / scale;
+        let at_origin = render_mapped(&|p| back(moved(p)), 1);
+        let away = render_mapped(&moved, 2);
         assert_blocks_agree(
-            &original.film,
-            &out.film,
+            &at_origin,
+            &away,
             &format!("scale {scale:e}, offset {offset}"),
         );
+    }
+}
+
+/// Case 6: degenerate geometry that a loader lets through, added to the Cornell box:
+/// exact duplicates of the floor in glass and plastic (coplanar, overlapping), a back-wall
+/// quad half over the wall in a rough conductor with vertex normals pointing away from its
+/// geometric normal, a triangle whose vertex normals lie in its plane, a 1e-6-wide sliver,
+/// and a camera standing exactly on the floor, so that its rays start on a surface. Every
+/// estimator, on both pipelines, gives no NaN or infinite sample and a finite, non-negative
+/// image. (Zero-area triangles never reach the world: the loader skips and counts them,
+/// `tests/bad_input.rs`.)
+#[test]
+fn degenerate_geometry_gives_no_nan_and_no_crash() {
+    let prepared = prepare(
+        &scene_path("cornell-box/scene.toml"),
+        &Overrides::default(),
+        |_| {},
+    )
+    .expect("loads");
+    let mut input = prepared.scene.input.clone();
+    let first_new_material = input.materials.len() as u32;
+    let material = |bsdf| Material {
+        bsdf,
+        emission: Vec3::ZERO,
+        texture: None,
+    };
+    input.materials.extend([
+        material(Bsdf::Dielectric {
+            ior: 1.5,
+            transmission: Vec3::ONE,
+        }),
+        material(Bsdf::Plastic {
+            diffuse: Vec3::splat(0.4),
+            specular: Vec3::splat(0.04),
+            alpha: 0.1,
+        }),
+        material(Bsdf::Conductor {
+            reflectance: Vec3::splat(0.9),
+            alpha: 0.05,
+        }),
+    ]);
+    let floor: Vec<InputTriangle> = input
+        .triangles
+        .iter()
+        .filter(|t| t.positions.iter().all(|p| p.y == -1.0 && p.x.abs() > 0.99))
+        .cloned()
+        .collect();
+    assert_eq!(
+        floor.len(),
+        2,
+        "the Cornell box's floor is two triangles at x = ±1"
+    );
+    for (k, material) in [first_new_material, first_new_material + 1]
+        .into_iter()
+        .enumerate()
+    {
+        input.triangles.extend(floor.iter().map(|t| InputTriangle {
+            material,
+            // The second copy also winds the other way.
+            positions: if k == 0 {
+                t.positions
+            } else {
+                [t.positions[0], t.positions[2], t.positions[1]]
+            },
+            ..*t
+        }));
+    }
+    let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let conductor = first_new_material + 2;
+    let away = [Vec3::NEG_Z; 3]; // The back wall faces +z.
+    input.triangles.extend([
+        InputTriangle {
+            positions: [v(-0.5, -0.5, -1.0), v(1.5, -0.5, -1.0), v(1.5, 0.5, -1.0)],
+            normals: Some(away),
+            uvs: None,
+            material: conductor,
+        },
+        InputTriangle {
+            positions: [v(-0.5, -0.5, -1.0), v(1.5, 0.5, -1.0), v(-0.5, 0.5, -1.0)],
+            normals: Some(away),
+            uvs: None,
+            material: conductor,
+        },
+        InputTriangle {
+            positions: [v(-0.6, -0.2, 0.0), v(-0.2, -0.2, 0.0), v(-0.4, 0.2, 0.0)],
+            normals: Some([Vec3::X, Vec3::Y, Vec3::NEG_X]),
+            uvs: None,
+            material: conductor,
+        },
+        InputTriangle {
+            positions: [v(0.2, -0.3, 0.3), v(0.8, 0.3, 0.3), v(0.2, -0.3, 0.300001)],
+            normals: None,
+            uvs: None,
+            material: first_new_material,
+        },
+    ]);
+    let camera = Camera::look_at(v(0.3, -1.0, 0.5), v(0.0, 0.0, -1.0), Vec3::Y, 60.0, 24, 24)
+        .expect("camera");
+    let world = World::build(&input, camera, BvhKind::Wide).expect("world");
+    for estimator in EstimatorKind::ALL {
+        for pipeline in [PipelineKind::Wavefront, PipelineKind::Megakernel] {
+            let settings = RenderSettings {
+                spp: 32,
+                threads: 2,
+                estimator,
+                pipeline,
+                ..prepared.settings
+            };
+            let out = render(&world, &settings, |_| {}).expect("renders");
+            assert_eq!(
+                out.film.dropped(),
+                0,
+                "{estimator:?} {pipeline:?}: NaN/Inf samples"
+            );
+            out.film.for_each_pixel(|x, y, sum, _, count| {
+                for c in sum {
+                    let mean = c / f64::from(count);
+                    assert!(
+                        mean.is_finite() && mean >= 0.0,
+                        "{estimator:?} {pipeline:?}: pixel ({x}, {y}) = {mean}"
+                    );
+                }
+            });
+        }
     }
 }
 

@@ -4,11 +4,19 @@
 //! A fixed epsilon either leaks light (too small for large coordinates) or opens gaps at
 //! contacts (too large for small ones). Two bounds are combined instead:
 //!
-//! - the rounding error of the interpolated point itself, γ₇ · Σ |bᵢ vᵢ| per coordinate
-//!   (pbrt-v4 §6.8), plus γ₁₆ · max |vᵢ| for the error of the *next* intersection test, which
-//!   computes t from the triangle's vertex coordinates: a point near the centre of a large
-//!   triangle inherits the error of its large vertices (a floor with corners at ±1000 gives
-//!   ~1e-3, while the point's coordinates are ~0 and, on the plane y = 0, its own y is exact);
+//! - the rounding error of the interpolated point itself. It is computed as
+//!   v₀ + b₁(v₁ − v₀) + b₂(v₂ − v₀): one rounding at the point's own magnitude, the rest at
+//!   the triangle's scale, so the bound is γ₁ · |p| + γ₅ · (|b₁ e₁| + |b₂ e₂|) per coordinate.
+//!   pbrt-v4's b₀v₀ + b₁v₁ + b₂v₂ (§6.8) rounds three products of the vertices' magnitude,
+//!   and its bound γ₇ · Σ |bᵢ vᵢ| is 7 ulps of |p| where this one is 1: for a Cornell box
+//!   (2 units across) moved 1e5 away that is 2.1 % of the box against 0.3 %;
+//! - plus γ₁₆ · (the triangle's extent) for the error of the *next* intersection test. The
+//!   Möller–Trumbore test computes t from v₀ − origin and the edges, quantities of the
+//!   triangle's size, so the error is of that size and not of the point's distance from the
+//!   origin: a point near the centre of a floor with corners at ±1000 has coordinates ~0
+//!   and, on the plane y = 0, an exact y, yet its next test errs by ~1e-4. (This term was
+//!   γ₁₆ · max |vᵢ| until a Cornell box moved 1e5 away came out 17 % dark on its red wall:
+//!   0.1 units of offset, 5 % of the box);
 //! - then a margin along the normal after Wächter and Binder ("A Fast and Robust Method for
 //!   Avoiding Self-Intersection", Ray Tracing Gems, ch. 6): their 256 ulps of the point's
 //!   coordinates, but never more than 256 ulps of the triangle's extent, so that the offset
@@ -59,21 +67,21 @@ pub fn hit_point(v: [Vec3; 3], origin: Vec3, direction: Vec3) -> SurfacePoint {
 /// The point with barycentrics (1 − b1 − b2, b1, b2) on triangle `v`.
 #[inline(always)]
 pub fn point_from_barycentric(v: [Vec3; 3], b1: f32, b2: f32) -> SurfacePoint {
-    let b0 = 1.0 - b1 - b2;
-    let (p0, p1, p2) = (b0 * v[0], b1 * v[1], b2 * v[2]);
-    // The next intersection test with this triangle (or its neighbours) computes t from
-    // vertex coordinates of this magnitude: its error scales with them, not with the
-    // point's own coordinates.
-    let vertex_scale = v[0].abs().max(v[1].abs()).max(v[2].abs()).max_element();
+    let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+    let (d1, d2) = (b1 * e1, b2 * e2);
+    let position = v[0] + (d1 + d2);
+    let extent = e1
+        .abs()
+        .max(e2.abs())
+        .max((v[2] - v[1]).abs())
+        .max_element();
     SurfacePoint {
-        position: p0 + p1 + p2,
-        error: gamma(7) * (p0.abs() + p1.abs() + p2.abs()) + Vec3::splat(gamma(16) * vertex_scale),
-        barycentric: Vec3::new(b0, b1, b2),
-        extent: (v[1] - v[0])
-            .abs()
-            .max((v[2] - v[0]).abs())
-            .max((v[2] - v[1]).abs())
-            .max_element(),
+        position,
+        error: gamma(1) * position.abs()
+            + gamma(5) * (d1.abs() + d2.abs())
+            + Vec3::splat(gamma(16) * extent),
+        barycentric: Vec3::new(1.0 - b1 - b2, b1, b2),
+        extent,
     }
 }
 
@@ -153,7 +161,7 @@ mod tests {
     }
 
     #[test]
-    fn a_point_near_the_centre_of_a_large_triangle_inherits_its_vertices_error() {
+    fn a_point_near_the_centre_of_a_large_triangle_inherits_the_triangles_scale() {
         let v = [
             Vec3::new(-1000.0, 0.0, -1000.0),
             Vec3::new(1000.0, 0.0, -1000.0),
@@ -163,7 +171,7 @@ mod tests {
         assert!(p.position.length() < 1.0);
         assert!(
             p.error.y > 5e-4,
-            "the error comes from the ±1000 vertices, not from |p| (y is exact)"
+            "the error comes from the 2000-unit triangle, not from |p| (y is exact)"
         );
         assert!(
             offset_origin(&p, Vec3::Y, Vec3::Y).y > p.error.y,
