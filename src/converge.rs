@@ -32,8 +32,9 @@ pub enum ErrorKind {
 /// One row of the convergence CSV: the state after one pass.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
-    /// The estimator's name.
-    pub estimator: &'static str,
+    /// The estimator's label ([`RenderSettings::estimator_label`]: its name, and its depth
+    /// cap and children where it has them).
+    pub estimator: String,
     /// The sampler's name.
     pub sampler: &'static str,
     /// What `rmse` and `relmse` are.
@@ -138,7 +139,7 @@ pub fn converge(
         };
         compare_seconds += start.elapsed().as_secs_f64();
         let row = Row {
-            estimator: settings.estimator.name(),
+            estimator: settings.estimator_label(),
             sampler: settings.sampler.name(),
             error,
             seconds,

@@ -2,8 +2,10 @@
 //! code compiled out for the features the scene lacks ([`wavepath_stages::features`]).
 //! Each entry says how it is left out: not run, compiled out, or skipped by one test.
 
+use crate::pipeline::RenderSettings;
 use serde::Serialize;
 use wavepath_stages::bsdf::kinds;
+use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
 use wavepath_stages::world::World;
 
@@ -16,12 +18,18 @@ pub struct LeftOut {
     pub reason: &'static str,
 }
 
-/// Everything `world`'s pipeline leaves out; with `specialize` false (the general kernels)
-/// only the stages that do not run.
-pub fn left_out(world: &World, specialize: bool) -> Vec<LeftOut> {
+/// Everything `world`'s pipeline leaves out under `settings`; with `settings.specialize`
+/// false (the general kernels) only the stages that do not run.
+pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     let scene = SceneFeatures::of(world);
     let mut out = Vec::new();
     let mut push = |stage, reason| out.push(LeftOut { stage, reason });
+    if settings.estimator != EstimatorKind::Branching {
+        push(
+            "branch",
+            "one continuation per vertex (not the branching estimator)",
+        );
+    }
     if !scene.environment {
         push(
             "escape",
@@ -34,7 +42,7 @@ pub fn left_out(world: &World, specialize: bool) -> Vec<LeftOut> {
             "at most one emitting triangle (skipped by one test per light sample)",
         );
     }
-    if !specialize {
+    if !settings.specialize {
         return out;
     }
     if !scene.environment {

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use wavepath::compare::{compare, compare_where, is_lit_non_emitter};
 use wavepath::converge::{Budget, CSV_HEADER, converge};
 use wavepath::image::Image;
-use wavepath::pipeline::{PipelineKind, RenderSettings, render};
+use wavepath::pipeline::{DEFAULT_BRANCHING, PipelineKind, RenderSettings, render};
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
@@ -154,10 +154,15 @@ struct RenderArgs {
     /// scene's folder for a scene.toml, else after the file, in the current directory].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Estimator [default: mis]: `mis` (NEE and BSDF sampling combined by the power
-    /// heuristic; the best error per second measured, see BENCHMARKS.md), `cosine` (NEE,
-    /// BSDF-sampled directions, throughput Russian roulette), `lecture` (the lecture's
-    /// algorithm exactly: NEE, uniform hemisphere, P_RR = 0.8) or `bsdf` (BSDF sampling only).
+    /// Estimator [default: mis]. Unbiased path tracers: `mis` (NEE and BSDF sampling
+    /// combined by the power heuristic; the best error per second measured, see
+    /// BENCHMARKS.md), `cosine` (NEE, BSDF-sampled directions, throughput Russian roulette),
+    /// `lecture` (the lecture's algorithm exactly: NEE, uniform hemisphere, P_RR = 0.8),
+    /// `bsdf` (BSDF sampling only), `hemisphere-only` (no NEE, uniform hemisphere: the
+    /// lecture's first version). The lecture's rejected baselines (docs/estimators.md):
+    /// `whitted` (NEE at the first diffuse or glossy surface, then stop; follows mirrors and
+    /// glass), `direct` (emission seen and NEE at the first hit) and `branching` (N
+    /// directions per hit, see --branching; needs --max-depth).
     #[arg(long, value_enum)]
     estimator: Option<EstimatorArg>,
     /// Image width in pixels [default: the scene file's].
@@ -166,10 +171,14 @@ struct RenderArgs {
     /// Image height in pixels [default: the scene file's].
     #[arg(long)]
     height: Option<u32>,
-    /// End paths after this many surface vertices (Russian roulette still applies)
-    /// [default: unbounded].
+    /// End paths after this many surface vertices, with Russian roulette off: the light of
+    /// longer paths is lost (biased) [default: unbounded, ended by Russian roulette].
     #[arg(long)]
     max_depth: Option<u32>,
+    /// Children per vertex for --estimator branching, each with 1/N of the weight: N^(D-1)
+    /// paths per camera sample at the last of D vertices, refused above 65536 [default: 2].
+    #[arg(long, value_name = "N")]
+    branching: Option<u32>,
     /// Paths per batch: each worker runs a batch this large through every stage.
     #[arg(long)]
     batch: Option<usize>,
@@ -215,9 +224,14 @@ struct ConvergeArgs {
     /// Stop at this many samples per pixel.
     #[arg(long)]
     max_spp: Option<u32>,
-    /// Estimators to run, one after the other, as a,b,...
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "mis")]
-    estimator: Vec<EstimatorArg>,
+    /// Estimators to run, one after the other, as a,b,... (names as for `render
+    /// --estimator`); NAME:D caps one at D vertices without Russian roulette (`lecture:3`;
+    /// `branching` needs one, e.g. `branching:4`).
+    #[arg(long, value_delimiter = ',', default_value = "mis", value_parser = parse_estimator_spec)]
+    estimator: Vec<(EstimatorKind, Option<u32>)>,
+    /// Children per vertex for `branching` [default: 2].
+    #[arg(long, value_name = "N")]
+    branching: Option<u32>,
     /// Samplers to run each estimator with, as a,b,...
     #[arg(long, value_enum, value_delimiter = ',', default_value = "independent")]
     sampler: Vec<SamplerArg>,
@@ -258,6 +272,31 @@ enum EstimatorArg {
     Cosine,
     Mis,
     Bsdf,
+    HemisphereOnly,
+    Whitted,
+    Direct,
+    Branching,
+}
+
+/// `NAME` or `NAME:D` (a depth cap of D vertices), for `converge --estimator`.
+fn parse_estimator_spec(spec: &str) -> Result<(EstimatorKind, Option<u32>), String> {
+    let (name, depth) = match spec.split_once(':') {
+        Some((name, depth)) => {
+            let depth: u32 = depth
+                .parse()
+                .map_err(|_| format!("`{depth}` in `{spec}` is not a vertex count"))?;
+            (name, Some(depth))
+        }
+        None => (spec, None),
+    };
+    let kind = EstimatorKind::ALL
+        .into_iter()
+        .find(|k| k.name() == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = EstimatorKind::ALL.iter().map(|k| k.name()).collect();
+            format!("unknown estimator `{name}` (one of {})", names.join(", "))
+        })?;
+    Ok((kind, depth))
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -302,6 +341,10 @@ fn estimator_kind(arg: EstimatorArg) -> EstimatorKind {
         EstimatorArg::Cosine => EstimatorKind::Cosine,
         EstimatorArg::Mis => EstimatorKind::Mis,
         EstimatorArg::Bsdf => EstimatorKind::Bsdf,
+        EstimatorArg::HemisphereOnly => EstimatorKind::HemisphereOnly,
+        EstimatorArg::Whitted => EstimatorKind::Whitted,
+        EstimatorArg::Direct => EstimatorKind::Direct,
+        EstimatorArg::Branching => EstimatorKind::Branching,
     }
 }
 
@@ -313,6 +356,14 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
     };
     if args.threads == Some(0) {
         bail!("--threads must be positive");
+    }
+    if args.branching.is_some()
+        && !args
+            .estimator
+            .iter()
+            .any(|(kind, _)| *kind == EstimatorKind::Branching)
+    {
+        bail!("--branching N applies to the branching estimator only");
     }
     let reference = args.reference.as_deref().map(Image::read_exr).transpose()?;
     let overrides = Overrides {
@@ -342,12 +393,15 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
         .estimator
         .iter()
         .flat_map(|e| args.sampler.iter().map(move |s| (*e, *s)));
-    for (estimator, sampler) in runs {
+    for ((estimator, max_depth), sampler) in runs {
         let settings = RenderSettings {
-            estimator: estimator_kind(estimator),
+            estimator,
+            max_depth: max_depth.unwrap_or(u32::MAX),
+            branching: args.branching.unwrap_or(DEFAULT_BRANCHING),
             sampler: sampler_kind(sampler),
             ..prepared.settings
         };
+        settings.policy()?;
         let estimator_rows = converge(
             &prepared.world,
             &settings,
@@ -413,6 +467,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
         threads: args.threads,
         estimator: args.estimator.map(estimator_kind),
         max_depth: args.max_depth,
+        branching: args.branching,
         batch_paths: args.batch,
         bvh: Some(bvh_kind(args.bvh)),
         pipeline: Some(match args.pipeline {
@@ -427,9 +482,6 @@ fn render_command(args: RenderArgs) -> Result<()> {
     }
     if overrides.threads == Some(0) {
         bail!("--threads must be positive");
-    }
-    if overrides.max_depth == Some(0) {
-        bail!("--max-depth must be at least 1 (the first surface a camera ray hits)");
     }
     let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
     let out = args
@@ -460,7 +512,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
     image.write_exr(&out)?;
     let png = out.with_extension("png");
     image.write_png(&png)?;
-    let left_out = wavepath::features::left_out(&prepared.world, settings.specialize);
+    let left_out = wavepath::features::left_out(&prepared.world, &settings);
     if args.profile {
         eprint!("{}", output.profile.table(output.seconds, settings.threads));
         for l in &left_out {
@@ -483,6 +535,9 @@ fn render_command(args: RenderArgs) -> Result<()> {
         "scene": args.scene.display().to_string(),
         "out": out.display().to_string(),
         "estimator": settings.estimator.name(),
+        "estimator_label": settings.estimator_label(),
+        "max_depth": (settings.max_depth != u32::MAX).then_some(settings.max_depth),
+        "peak_queue_paths": output.profile.peak_paths,
         "pipeline": settings.pipeline.name(),
         "sampler": settings.sampler.name(),
         "specialized": settings.specialize,
@@ -519,7 +574,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
         prepared.world.camera.width(),
         prepared.world.camera.height(),
         settings.spp,
-        settings.estimator.name(),
+        settings.estimator_label(),
         output.seconds,
         output.paths as f64 / output.seconds * 1e-6,
         output.rays() as f64 / output.seconds * 1e-6,

@@ -14,7 +14,7 @@
 
 use crate::film::Film;
 use crate::profile::{Profile, Stage};
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use crossbeam::utils::CachePadded;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -22,19 +22,26 @@ use std::marker::PhantomData;
 use std::sync::Mutex;
 use std::time::Instant;
 use wavepath_stages::accumulate::accumulate;
+use wavepath_stages::branch::branch;
 use wavepath_stages::compact::compact;
 use wavepath_stages::escape::escape;
-use wavepath_stages::estimator::{BsdfOnly, Cosine, Estimator, EstimatorKind, Lecture, Mis};
+use wavepath_stages::estimator::{
+    BsdfOnly, Cosine, Estimator, EstimatorKind, HemisphereOnly, Lecture, MAX_VERTICES, Mis,
+};
 use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch};
 use wavepath_stages::film::FilmTile;
 use wavepath_stages::generate::{BatchSamples, generate};
 use wavepath_stages::intersect::intersect;
 use wavepath_stages::megakernel::trace_paths;
 use wavepath_stages::occlude::occlude;
+use wavepath_stages::policy::{MAX_BRANCH_LEAVES, PathPolicy};
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
 use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::shade::shade;
 use wavepath_stages::world::World;
+
+/// Children per vertex of the `branching` estimator unless `--branching` says otherwise.
+pub const DEFAULT_BRANCHING: u32 = 2;
 
 /// Default paths per batch (the sweep in BENCHMARKS.md).
 pub const DEFAULT_BATCH_PATHS: usize = 4096;
@@ -74,8 +81,11 @@ pub struct RenderSettings {
     pub threads: usize,
     /// The estimator.
     pub estimator: EstimatorKind,
-    /// Paths end after this many vertices (`u32::MAX`: only Russian roulette ends them).
+    /// Paths end after this many vertices, without Russian roulette (`u32::MAX`: unbounded,
+    /// and Russian roulette ends them).
     pub max_depth: u32,
+    /// Children per vertex of the `branching` estimator (ignored by the others).
+    pub branching: u32,
     /// Target number of paths per batch.
     pub batch_paths: usize,
     /// Wavefront or per-path loop.
@@ -95,11 +105,106 @@ impl Default for RenderSettings {
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             estimator: EstimatorKind::default(),
             max_depth: u32::MAX,
+            branching: DEFAULT_BRANCHING,
             batch_paths: DEFAULT_BATCH_PATHS,
             pipeline: PipelineKind::default(),
             specialize: true,
             sampler: SamplerKind::default(),
         }
+    }
+}
+
+impl RenderSettings {
+    /// How paths end and split under these settings, or why the combination is refused.
+    pub fn policy(&self) -> Result<PathPolicy> {
+        if self.max_depth == 0 {
+            bail!("--max-depth must be at least 1 (the first surface a camera ray hits)");
+        }
+        let capped = self.max_depth != u32::MAX;
+        let mut policy = PathPolicy {
+            max_vertices: self.max_depth.min(MAX_VERTICES),
+            roulette: !capped,
+            ..PathPolicy::default()
+        };
+        match self.estimator {
+            EstimatorKind::Whitted => {
+                policy.stop_after_non_delta = true;
+                policy.roulette = false;
+            }
+            EstimatorKind::Direct => {
+                if capped && self.max_depth != 1 {
+                    bail!(
+                        "--estimator direct is one vertex deep; --max-depth does not apply to it"
+                    );
+                }
+                policy.max_vertices = 1;
+                policy.roulette = false;
+            }
+            EstimatorKind::Branching => {
+                if !capped {
+                    bail!(
+                        "--estimator branching needs --max-depth D: with N children per vertex \
+                         an unbounded path tree never ends"
+                    );
+                }
+                if self.branching == 0 {
+                    bail!("--branching must be at least 1");
+                }
+                policy.branching = self.branching;
+                let leaves = policy.leaves();
+                if leaves > MAX_BRANCH_LEAVES {
+                    bail!(
+                        "--branching {} with --max-depth {} traces {}^{} = {} paths per camera \
+                         sample at the last vertex; more than {MAX_BRANCH_LEAVES} is refused \
+                         (lower N or D)",
+                        self.branching,
+                        self.max_depth,
+                        self.branching,
+                        self.max_depth - 1,
+                        if leaves == u64::MAX {
+                            "more than 2^64".to_string()
+                        } else {
+                            leaves.to_string()
+                        }
+                    );
+                }
+                if self.pipeline == PipelineKind::Megakernel && policy.branching > 1 {
+                    bail!(
+                        "--estimator branching runs on the wavefront only (its children are \
+                         queue expansion); use --pipeline wavefront"
+                    );
+                }
+            }
+            _ => {}
+        }
+        Ok(policy)
+    }
+
+    /// The estimator's name as tables and CSVs show it: `lecture:3` for a depth cap of 3
+    /// vertices, `branching2:4` for 2 children per vertex and 4 vertices.
+    pub fn estimator_label(&self) -> String {
+        let name = self.estimator.name();
+        match self.estimator {
+            EstimatorKind::Direct => name.to_string(),
+            EstimatorKind::Branching => format!("{name}{}:{}", self.branching, self.max_depth),
+            _ if self.max_depth != u32::MAX => format!("{name}:{}", self.max_depth),
+            _ => name.to_string(),
+        }
+    }
+
+    /// Paths one camera sample becomes at its last vertex (1 but for `branching`), for
+    /// sizing batches; settings [`Self::policy`] refuses count as 1.
+    fn leaves(&self) -> u64 {
+        self.policy().map_or(1, |p| p.leaves())
+    }
+
+    /// Sample indices per pass when `count` are to be rendered: at most
+    /// [`SAMPLES_PER_PASS`], and few enough that one pixel's paths, branched, fit a batch.
+    fn samples_per_pass(&self, count: u32) -> u32 {
+        let camera_paths = (self.batch_paths.max(1) as u64 / self.leaves()).max(1);
+        count
+            .clamp(1, SAMPLES_PER_PASS)
+            .min(u32::try_from(camera_paths).unwrap_or(u32::MAX))
     }
 }
 
@@ -175,13 +280,12 @@ pub fn queue_bytes_per_path(environment: bool) -> usize {
         }
 }
 
-/// The batch shape for `settings`: (samples per pass, tile side in pixels).
+/// The batch shape for `settings`: (samples per pass, tile side in pixels). A batch holds
+/// about `batch_paths` paths at its widest: for `branching`, that many at the last vertex.
 pub fn batch_shape(settings: &RenderSettings) -> (u32, u32) {
-    let samples = settings.spp.clamp(1, SAMPLES_PER_PASS);
-    let side = ((settings.batch_paths.max(1) as f64 / f64::from(samples))
-        .sqrt()
-        .round() as u32)
-        .max(1);
+    let samples = settings.samples_per_pass(settings.spp);
+    let camera_paths = settings.batch_paths.max(1) as f64 / settings.leaves() as f64;
+    let side = ((camera_paths / f64::from(samples)).sqrt().round() as u32).max(1);
     (samples, side)
 }
 
@@ -240,10 +344,12 @@ pub fn render_samples(
         .num_threads(settings.threads.max(1))
         .build()
         .context("cannot start the worker threads")?;
+    let policy = settings.policy()?;
     let side = film.tile_side();
     let count = samples.end.saturating_sub(samples.start);
-    let samples_per_pass = count.clamp(1, SAMPLES_PER_PASS);
-    let capacity = (side * side * samples_per_pass) as usize;
+    let samples_per_pass = settings.samples_per_pass(count);
+    // Bounded by MAX_BRANCH_LEAVES (the policy refuses more) times a batch's camera paths.
+    let capacity = (side * side * samples_per_pass) as usize * policy.leaves() as usize;
     let scratch: Vec<CachePadded<Mutex<Scratch>>> = (0..pool.current_num_threads())
         .map(|_| {
             CachePadded::new(Mutex::new(Scratch::new(
@@ -269,16 +375,22 @@ pub fn render_samples(
                 let batch = Batch {
                     world,
                     settings,
+                    policy: &policy,
                     tile,
                     first,
                     samples,
                     scratch: &mut guard,
                 };
                 match settings.estimator {
-                    EstimatorKind::Lecture => batch.run_with::<Lecture>(features),
-                    EstimatorKind::Cosine => batch.run_with::<Cosine>(features),
+                    EstimatorKind::Lecture | EstimatorKind::Branching => {
+                        batch.run_with::<Lecture>(features)
+                    }
+                    EstimatorKind::Cosine | EstimatorKind::Whitted | EstimatorKind::Direct => {
+                        batch.run_with::<Cosine>(features)
+                    }
                     EstimatorKind::Mis => batch.run_with::<Mis>(features),
                     EstimatorKind::Bsdf => batch.run_with::<BsdfOnly>(features),
+                    EstimatorKind::HemisphereOnly => batch.run_with::<HemisphereOnly>(features),
                 }
             });
         });
@@ -312,6 +424,7 @@ pub fn render_samples(
 struct Batch<'a> {
     world: &'a World,
     settings: &'a RenderSettings,
+    policy: &'a PathPolicy,
     tile: &'a mut FilmTile,
     first: u32,
     samples: u32,
@@ -367,7 +480,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     let camera_samples = b.samples();
     let Batch {
         world,
-        settings,
+        policy,
         tile,
         first,
         scratch,
@@ -385,17 +498,27 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     generate(&world.camera, &camera_samples, paths, radiance);
     let batch = paths.len();
     profile.record(Stage::Generate, t, batch, batch);
+    profile.peak_paths = profile.peak_paths.max(batch as u64);
 
     let mut bounce = 0;
     while !paths.is_empty() {
-        let n = paths.len();
+        let traced = paths.len();
         let t = Instant::now();
         intersect(world, paths, hits);
-        profile.record(Stage::Intersect, t, n, n);
-        profile.closest_rays += n as u64;
+        profile.record(Stage::Intersect, t, traced, traced);
+        profile.closest_rays += traced as u64;
 
+        if policy.branches_at(bounce) {
+            let t = Instant::now();
+            let children = branch(bounce, policy.branching, paths, hits);
+            profile.record(Stage::Branch, t, traced, children);
+            profile.peak_paths = profile.peak_paths.max(children as u64);
+        }
+
+        let n = paths.len();
+        let depth = policy.depth(bounce);
         let t = Instant::now();
-        let shaded = shade::<E, F>(world, bounce, paths, hits, shadows, escaped, radiance);
+        let shaded = shade::<E, F>(world, depth, paths, hits, shadows, escaped, radiance);
         profile.record(Stage::Shade, t, n, shaded.shadow_rays);
         profile.missed_rays += shaded.missed as u64;
         profile.texture_lookups += shaded.texture_lookups as u64;
@@ -413,7 +536,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
         profile.shadow_rays += shaded.shadow_rays as u64;
 
         let t = Instant::now();
-        let counts = compact::<E>(bounce, settings.max_depth, paths);
+        let counts = compact::<E>(bounce, policy, paths);
         profile.record(Stage::Compact, t, n, counts.survived);
         bounce += 1;
     }
@@ -429,14 +552,10 @@ fn loop_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     let samples = b.samples();
     let batch = samples.len();
     let t = Instant::now();
-    let counts = trace_paths::<E, F>(
-        b.world,
-        &samples,
-        b.settings.max_depth,
-        &mut b.scratch.radiance,
-    );
+    let counts = trace_paths::<E, F>(b.world, &samples, b.policy, &mut b.scratch.radiance);
     let profile = &mut b.scratch.profile;
     profile.record(Stage::PathLoop, t, batch, batch);
+    profile.peak_paths = 1;
     profile.closest_rays += counts.closest_rays as u64;
     profile.shadow_rays += counts.shadow_rays as u64;
     profile.missed_rays += counts.missed as u64;

@@ -93,8 +93,8 @@ fn panel(
 
     let mut names: Vec<(&str, &str)> = Vec::new();
     for r in rows {
-        if !names.contains(&(r.estimator, r.sampler)) {
-            names.push((r.estimator, r.sampler));
+        if !names.contains(&(r.estimator.as_str(), r.sampler)) {
+            names.push((r.estimator.as_str(), r.sampler));
         }
     }
     for (i, name) in names.iter().enumerate() {
@@ -106,7 +106,7 @@ fn panel(
         };
         let series: Vec<(f64, f64)> = rows
             .iter()
-            .filter(|r| (r.estimator, r.sampler) == *name)
+            .filter(|r| (r.estimator.as_str(), r.sampler) == *name)
             .map(|r| (x_of(r), r.relmse))
             .filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0 && *y > 0.0)
             .collect();

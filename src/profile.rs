@@ -17,6 +17,8 @@ pub enum Stage {
     Generate,
     /// Closest hits.
     Intersect,
+    /// Paths split into children before they are shaded (the `branching` estimator only).
+    Branch,
     /// Emission, NEE, continuation.
     Shade,
     /// Environment radiance for rays that left the scene (only with an environment).
@@ -33,9 +35,10 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 8] = [
+    pub const ALL: [Stage; 9] = [
         Stage::Generate,
         Stage::Intersect,
+        Stage::Branch,
         Stage::Shade,
         Stage::Escape,
         Stage::Occlude,
@@ -49,6 +52,7 @@ impl Stage {
         match self {
             Stage::Generate => "generate",
             Stage::Intersect => "intersect",
+            Stage::Branch => "branch",
             Stage::Shade => "shade",
             Stage::Escape => "escape",
             Stage::Occlude => "occlude",
@@ -58,7 +62,19 @@ impl Stage {
         }
     }
 
-    /// Bytes of queue data the stage reads and writes per item in, from the queue layouts.
+    /// Bytes of queue data the stage moved in the calls `stat` counts: items in ×
+    /// [`Self::bytes_per_item`], except for the branch stage, whose work is per child.
+    pub fn bytes(self, stat: &StageStat) -> u64 {
+        let items = if self == Stage::Branch {
+            stat.items_out
+        } else {
+            stat.items_in
+        };
+        items * self.bytes_per_item() as u64
+    }
+
+    /// Bytes of queue data the stage reads and writes per item in (per item out for
+    /// [`Stage::Branch`]), from the queue layouts.
     pub fn bytes_per_item(self) -> usize {
         const V3: usize = 12;
         match self {
@@ -66,6 +82,9 @@ impl Stage {
             Stage::Generate => PathQueue::ITEM_BYTES,
             // Reads origin + direction, writes a hit.
             Stage::Intersect => 2 * V3 + HitQueue::ITEM_BYTES,
+            // Per item *out* (see `bytes`): a child's path and hit written, its parent's
+            // read (once per child: the parent is read again for each).
+            Stage::Branch => 2 * (PathQueue::ITEM_BYTES + HitQueue::ITEM_BYTES),
             // Reads the hit and the path, writes the path back and a shadow ray, updates
             // the sample radiance.
             Stage::Shade => {
@@ -103,7 +122,7 @@ pub struct StageStat {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Profile {
     /// Indexed by `Stage as usize`.
-    pub stages: [StageStat; 8],
+    pub stages: [StageStat; 9],
     /// Closest-hit rays traced (camera and continuation rays).
     pub closest_rays: u64,
     /// Shadow rays traced.
@@ -114,6 +133,8 @@ pub struct Profile {
     pub texture_lookups: u64,
     /// Scattering events at dielectric (glass) surfaces.
     pub dielectric_events: u64,
+    /// The most paths one worker's queue held at once.
+    pub peak_paths: u64,
 }
 
 impl Profile {
@@ -140,6 +161,7 @@ impl Profile {
         self.missed_rays += other.missed_rays;
         self.texture_lookups += other.texture_lookups;
         self.dielectric_events += other.dielectric_events;
+        self.peak_paths = self.peak_paths.max(other.peak_paths);
     }
 
     /// Timed stage calls, each costing one [`Instant`] pair.
@@ -188,7 +210,7 @@ impl Profile {
                     "items_in": s.items_in,
                     "items_out": s.items_out,
                     "seconds": s.nanos as f64 * 1e-9 / threads.max(1) as f64,
-                    "bytes": s.items_in * stage.bytes_per_item() as u64,
+                    "bytes": stage.bytes(s),
                 })
             })
             .collect();
@@ -206,6 +228,7 @@ impl Profile {
             "missed_rays": self.missed_rays,
             "texture_lookups": self.texture_lookups,
             "dielectric_events": self.dielectric_events,
+            "peak_queue_paths": self.peak_paths,
             "stage_seconds_fraction": self.covered_fraction(render_seconds, threads),
             "timing_overhead_fraction": self.timing_overhead(render_seconds, threads),
             "mpaths_per_second": paths as f64 / render_seconds.max(1e-12) * 1e-6,
@@ -247,6 +270,7 @@ impl Profile {
             self.covered_fraction(render_seconds, threads) * render_seconds,
             100.0 * self.covered_fraction(render_seconds, threads)
         );
+        out += &format!("peak paths in one worker's queue: {}\n", self.peak_paths);
         out += &format!(
             "timing overhead: {} timed calls, {:.3}% of worker time\n",
             self.timed_calls(),

@@ -27,6 +27,8 @@ pub struct Overrides {
     pub estimator: Option<EstimatorKind>,
     /// Maximum path vertices.
     pub max_depth: Option<u32>,
+    /// Children per vertex of the `branching` estimator.
+    pub branching: Option<u32>,
     /// Paths per batch.
     pub batch_paths: Option<usize>,
     /// BVH layout.
@@ -66,6 +68,9 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     if spp == 0 {
         bail!("spp must be positive");
     }
+    if overrides.branching.is_some() && overrides.estimator != Some(EstimatorKind::Branching) {
+        bail!("--branching N applies to --estimator branching only");
+    }
     let camera = scene.camera(width, height)?;
     let world = World::build(&scene.input, camera, overrides.bvh.unwrap_or_default())
         .map_err(|e| anyhow!("{}: {e}", path.display()))?;
@@ -76,11 +81,14 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
         threads: overrides.threads.unwrap_or(defaults.threads).max(1),
         estimator: overrides.estimator.unwrap_or_default(),
         max_depth: overrides.max_depth.unwrap_or(defaults.max_depth),
+        branching: overrides.branching.unwrap_or(defaults.branching),
         batch_paths: overrides.batch_paths.unwrap_or(defaults.batch_paths),
         pipeline: overrides.pipeline.unwrap_or(defaults.pipeline),
         specialize: overrides.specialize.unwrap_or(defaults.specialize),
         sampler: overrides.sampler.unwrap_or(defaults.sampler),
     };
+    // Refuse impossible settings before the render starts, not at its first batch.
+    settings.policy()?;
     Ok(Prepared {
         scene,
         world,

@@ -46,7 +46,7 @@ fn bits(v: &[([f64; 3], [f64; 3], u32)]) -> Vec<u64> {
 
 #[test]
 fn one_and_two_threads_give_identical_pixels() {
-    for e in EstimatorKind::ALL {
+    for e in EstimatorKind::SINGLE_PATH {
         assert_eq!(
             bits(&sums(1, 4096, 3, e)),
             bits(&sums(2, 4096, 3, e)),

@@ -142,7 +142,7 @@ fn white_floor_under_an_exr_sky_has_radiance_rho_over_pi_times_irradiance() {
     )
     .expect("write");
     let mut results = Vec::new();
-    for estimator in EstimatorKind::ALL {
+    for estimator in EstimatorKind::SINGLE_PATH {
         let overrides = Overrides {
             spp: Some(512),
             threads: Some(2),

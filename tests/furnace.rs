@@ -193,7 +193,7 @@ fn closed_box_and_sphere_leak_no_ray_and_block_no_shadow_ray() {
         ("box", inward_cube()),
         ("sphere", inward_icosphere(SPHERE_LEVELS)),
     ] {
-        for estimator in EstimatorKind::ALL {
+        for estimator in EstimatorKind::UNBIASED {
             let settings = RenderSettings {
                 spp: 256,
                 seed: 3,

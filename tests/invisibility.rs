@@ -1,7 +1,9 @@
 //! Invisibility: in a constant environment of radiance L, a lossless glass sphere and a white
 //! mirror sphere must vanish: every pixel equals L. Mirror and glass are delta BSDFs, so
 //! every estimator counts the environment seen through them in full, and each crossing of
-//! the glass multiplies the throughput by 1/η² going in and η² coming out.
+//! the glass multiplies the throughput by 1/η² going in and η² coming out. `whitted` too:
+//! it follows exactly the delta chains. (`direct` stops at the first surface, so a sphere
+//! goes black under it.)
 
 mod common;
 
@@ -15,7 +17,10 @@ const L: f64 = 1.0;
 
 #[test]
 fn glass_and_mirror_spheres_vanish_in_a_constant_environment() {
-    for estimator in EstimatorKind::ALL {
+    let estimators = EstimatorKind::UNBIASED
+        .into_iter()
+        .chain([EstimatorKind::Whitted]);
+    for estimator in estimators {
         let overrides = Overrides {
             // 256 spp, not fewer: under `lecture` (P_RR = 0.8 from the first bounce) a glass
             // pixel's samples are a skewed mixture of 0 and 1.25^k, and at 64 spp their sample

@@ -46,7 +46,11 @@ fn render_with(
 /// Renders `scene` every way and checks that all films equal the specialised wavefront's.
 fn assert_pipelines_agree(scene: &Path, max_depth: Option<u32>) -> SceneFeatures {
     let mut features = None;
-    for estimator in EstimatorKind::ALL {
+    // `direct` is one vertex deep whatever the cap; `branching` runs on the wavefront only.
+    let estimators = EstimatorKind::SINGLE_PATH
+        .into_iter()
+        .filter(|e| !(*e == EstimatorKind::Direct && max_depth.is_some()));
+    for estimator in estimators {
         let (wavefront, f) =
             render_with(scene, estimator, PipelineKind::Wavefront, true, max_depth);
         features = Some(f);

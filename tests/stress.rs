@@ -279,8 +279,8 @@ fn cornell_box_is_invariant_to_scale_and_offset() {
 /// quad half over the wall in a rough conductor with vertex normals pointing away from its
 /// geometric normal, a triangle whose vertex normals lie in its plane, a 1e-6-wide sliver,
 /// and a camera standing exactly on the floor, so that its rays start on a surface. Every
-/// estimator, on both pipelines, gives no NaN or infinite sample and a finite, non-negative
-/// image. (Zero-area triangles never reach the world: the loader skips and counts them,
+/// estimator, on both pipelines (`branching`, 4 vertices deep, on the wavefront, its only
+/// one), gives no NaN or infinite sample and a finite, non-negative image. (Zero-area triangles never reach the world: the loader skips and counts them,
 /// `tests/bad_input.rs`.)
 #[test]
 fn degenerate_geometry_gives_no_nan_and_no_crash() {
@@ -372,11 +372,16 @@ fn degenerate_geometry_gives_no_nan_and_no_crash() {
     let world = World::build(&input, camera, BvhKind::Wide).expect("world");
     for estimator in EstimatorKind::ALL {
         for pipeline in [PipelineKind::Wavefront, PipelineKind::Megakernel] {
+            let branching = estimator == EstimatorKind::Branching;
+            if branching && pipeline == PipelineKind::Megakernel {
+                continue; // The wavefront's alone.
+            }
             let settings = RenderSettings {
                 spp: 32,
                 threads: 2,
                 estimator,
                 pipeline,
+                max_depth: if branching { 4 } else { u32::MAX },
                 ..prepared.settings
             };
             let out = render(&world, &settings, |_| {}).expect("renders");

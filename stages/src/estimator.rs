@@ -13,9 +13,22 @@
 //! |---|---|---|
 //! | `lecture`, `cosine` | weight 1 | 0 (NEE counted it), except after a delta bounce: 1 |
 //! | `mis` | power-heuristic weight | power-heuristic weight; after a delta bounce: 1 |
-//! | `bsdf` | none | 1 |
+//! | `bsdf`, `hemisphere-only` | none | 1 |
 //!
 //! A camera ray always counts the emission it sees.
+//!
+//! The lecture's rejected estimators are run on these kernels with a path policy
+//! ([`crate::policy::PathPolicy`]) that ends or splits paths differently:
+//!
+//! | `--estimator` | kernel | policy | the lecture's reason to reject it |
+//! |---|---|---|---|
+//! | `whitted` | `cosine` | ends a path after its first non-delta vertex (NEE there), follows mirrors and glass, no roulette | wrong: stops at diffuse surfaces, so no light passes between them |
+//! | `direct` | `cosine` | one vertex: emission seen and NEE at the first hit | misses all indirect light |
+//! | `branching` | `lecture` | N children per vertex (`--branching N`), each 1/N of the weight, up to `--max-depth`, no roulette | the ray count explodes as N^depth |
+//! | `hemisphere-only` | its own: no NEE, uniform hemisphere, P_RR = 0.8 | as `lecture` | most continuation rays never reach the light |
+//!
+//! `--max-depth D` caps any estimator at D vertices and turns Russian roulette off (the
+//! lecture's 3- against 17-bounce energy loss).
 
 use glam::Vec3;
 
@@ -75,6 +88,24 @@ pub struct Mis;
 /// The reference for what NEE and MIS buy.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct BsdfOnly;
+
+/// The lecture's first, wasteful path tracer: no NEE at all, uniform hemisphere sampling,
+/// emitters counted when a continuation ray hits them, P_RR = 0.8 as in `lecture`, so the
+/// two differ only by NEE.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct HemisphereOnly;
+
+impl Estimator for HemisphereOnly {
+    const NAME: &'static str = "hemisphere-only";
+    const NEE: bool = false;
+    const MIS: bool = false;
+    const UNIFORM_HEMISPHERE: bool = true;
+
+    #[inline(always)]
+    fn survival_probability(_bounce: u32, _throughput: Vec3) -> f32 {
+        LECTURE_P_RR
+    }
+}
 
 /// First bounce at which the throughput-based estimators play Russian roulette.
 pub const RR_START: u32 = 3;
@@ -157,15 +188,50 @@ pub enum EstimatorKind {
     Mis,
     /// [`BsdfOnly`].
     Bsdf,
+    /// [`HemisphereOnly`].
+    HemisphereOnly,
+    /// Whitted-style ray tracing: the [`Cosine`] kernel; a path ends after its first
+    /// non-delta vertex, and follows mirrors and glass until then. No Russian roulette.
+    Whitted,
+    /// Direct illumination: the [`Cosine`] kernel for one vertex (emission seen and NEE).
+    Direct,
+    /// Distributed ray tracing: the [`Lecture`] kernel with N children per vertex.
+    Branching,
 }
 
 impl EstimatorKind {
     /// Every estimator, in the order the CLI lists them.
-    pub const ALL: [EstimatorKind; 4] = [
+    pub const ALL: [EstimatorKind; 8] = [
         EstimatorKind::Lecture,
         EstimatorKind::Cosine,
         EstimatorKind::Mis,
         EstimatorKind::Bsdf,
+        EstimatorKind::HemisphereOnly,
+        EstimatorKind::Whitted,
+        EstimatorKind::Direct,
+        EstimatorKind::Branching,
+    ];
+
+    /// Every estimator whose paths never split (all but `branching`): these run on both
+    /// pipelines and need no depth cap.
+    pub const SINGLE_PATH: [EstimatorKind; 7] = [
+        EstimatorKind::Lecture,
+        EstimatorKind::Cosine,
+        EstimatorKind::Mis,
+        EstimatorKind::Bsdf,
+        EstimatorKind::HemisphereOnly,
+        EstimatorKind::Whitted,
+        EstimatorKind::Direct,
+    ];
+
+    /// The unbiased path tracers: unbounded paths ended by Russian roulette, one
+    /// continuation per vertex. Any two of them agree in expectation.
+    pub const UNBIASED: [EstimatorKind; 5] = [
+        EstimatorKind::Lecture,
+        EstimatorKind::Cosine,
+        EstimatorKind::Mis,
+        EstimatorKind::Bsdf,
+        EstimatorKind::HemisphereOnly,
     ];
 
     /// The estimator's `--estimator` name.
@@ -175,6 +241,10 @@ impl EstimatorKind {
             EstimatorKind::Cosine => Cosine::NAME,
             EstimatorKind::Mis => Mis::NAME,
             EstimatorKind::Bsdf => BsdfOnly::NAME,
+            EstimatorKind::HemisphereOnly => HemisphereOnly::NAME,
+            EstimatorKind::Whitted => "whitted",
+            EstimatorKind::Direct => "direct",
+            EstimatorKind::Branching => "branching",
         }
     }
 }

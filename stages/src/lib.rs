@@ -13,13 +13,14 @@
 //! runs a cache-sized batch of paths through all stages on each worker thread.
 //!
 //! Each stage's per-item work is a function of its own (`camera_path`, `shade_vertex`,
-//! `escaped_radiance`, `survives_roulette`), which the bulk kernels loop over and which
+//! `escaped_radiance`, `PathPolicy::goes_on`), which the bulk kernels loop over and which
 //! [`megakernel`] calls one path at a time, for A/B and as a bit-exact oracle. Kernels are
 //! compiled per [`features::FeatureSet`], so what a scene lacks is not in their code.
 
 #![warn(missing_docs)]
 
 pub mod accumulate;
+pub mod branch;
 pub mod bsdf;
 pub mod camera;
 pub mod compact;
@@ -35,6 +36,7 @@ pub mod lights;
 pub mod megakernel;
 pub mod microfacet;
 pub mod occlude;
+pub mod policy;
 pub mod queue;
 pub mod rng;
 pub mod shade;

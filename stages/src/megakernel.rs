@@ -7,11 +7,11 @@
 //! calls in the same order per path, on the same random numbers, they must produce the
 //! same bits — a test oracle for the stage plumbing (queues, compaction, slots).
 
-use crate::compact::survives_roulette;
 use crate::escape::escaped_radiance;
-use crate::estimator::{Estimator, MAX_VERTICES};
+use crate::estimator::Estimator;
 use crate::features::FeatureSet;
 use crate::generate::{BatchSamples, camera_path};
+use crate::policy::PathPolicy;
 use crate::shade::shade_vertex;
 use crate::world::World;
 use glam::Vec3;
@@ -33,12 +33,16 @@ pub struct PathLoopCounts {
     pub dielectric_events: usize,
 }
 
-/// Traces the batch the generate stage would make from `batch`, one path at a time, writing each path's radiance to
-/// `radiance[slot]` exactly as the wavefront's stages do.
+/// Traces the batch the generate stage would make from `batch`, one path at a time, writing
+/// each path's radiance to `radiance[slot]` exactly as the wavefront's stages do.
+///
+/// A path here has one continuation: a `policy` that branches is the wavefront's alone (its
+/// children would be summed in another order than the wavefront's, so the bits could not
+/// match); the caller refuses it.
 pub fn trace_paths<E: Estimator, F: FeatureSet>(
     world: &World,
     batch: &BatchSamples,
-    max_depth: u32,
+    policy: &PathPolicy,
     radiance: &mut [Vec3],
 ) -> PathLoopCounts {
     let mut counts = PathLoopCounts::default();
@@ -50,7 +54,8 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
         loop {
             let (t, triangle) = world.closest_hit(path.origin, path.direction);
             counts.closest_rays += 1;
-            let vertex = shade_vertex::<E, F>(world, bounce, &mut path, gathered, triangle, t);
+            let depth = policy.depth(bounce);
+            let vertex = shade_vertex::<E, F>(world, depth, &mut path, gathered, triangle, t);
             counts.texture_lookups += usize::from(vertex.texture_lookup);
             counts.dielectric_events += usize::from(vertex.dielectric);
             if vertex.missed {
@@ -69,9 +74,13 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
                     counts.unblocked += 1;
                 }
             }
-            let goes_on = path.alive
-                && bounce + 1 < max_depth.min(MAX_VERTICES)
-                && survives_roulette::<E>(bounce, path.key, &mut path.throughput);
+            let goes_on = policy.goes_on::<E>(
+                bounce,
+                path.alive,
+                path.prev_pdf,
+                path.key,
+                &mut path.throughput,
+            );
             if !goes_on {
                 break;
             }

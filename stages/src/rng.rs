@@ -80,6 +80,15 @@ pub fn sample_key(sampler: SamplerKind, seed: u64, pixel: u32, sample: u32) -> u
     }
 }
 
+/// The key of child `child` of a path with key `key` split at vertex `bounce` (the
+/// branching estimator): an independent key, so siblings draw independent numbers. A
+/// child of a Sobol path continues with independent numbers.
+#[inline(always)]
+pub fn child_key(key: u64, bounce: u32, child: u32) -> u64 {
+    let which = (u64::from(bounce) << 32) | u64::from(child);
+    mix64(key ^ mix64(which ^ SEED_SALT)) & !SOBOL_FLAG
+}
+
 /// The uniform number in [0, 1) of dimension `dim` of the path with key `key`.
 ///
 /// 24 bits: every value is exactly representable as an f32 and strictly below 1.

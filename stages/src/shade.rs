@@ -26,6 +26,7 @@
 use crate::bsdf::{Bsdf, BsdfSample, kinds};
 use crate::estimator::{Estimator, power_heuristic};
 use crate::features::FeatureSet;
+use crate::policy::Depth;
 use crate::queue::{
     EscapedItem, EscapedQueue, HitQueue, PathItem, PathQueue, ShadowItem, ShadowQueue,
 };
@@ -52,14 +53,16 @@ pub struct ShadeCounts {
     pub dielectric_events: usize,
 }
 
-/// Shades vertex `bounce` (0 = the camera ray's hit) of every path: emission (added to the
+/// Shades vertex `depth.bounce` (0 = the camera ray's hit) of every path: emission (added to the
 /// path's slot of the sample-radiance buffer `radiance`), one NEE shadow ray per non-delta
-/// hit into `shadows`, and the continuation ray written back into `paths`. Paths whose ray missed end here; when the scene has an environment their indices
-/// go to `escaped` for the escape stage. Paths whose continuation carries nothing are marked
-/// not alive too. Compiled for the scene's feature set `F` ([`crate::features`]).
+/// hit into `shadows`, and the continuation ray written back into `paths` (none at the path
+/// policy's last vertex, `depth.last`). Paths whose ray missed end here; when the scene has an
+/// environment their indices go to `escaped` for the escape stage. Paths whose
+/// continuation carries nothing are marked not alive too. Compiled for the scene's feature
+/// set `F` ([`crate::features`]).
 pub fn shade<E: Estimator, F: FeatureSet>(
     world: &World,
-    bounce: u32,
+    depth: Depth,
     paths: &mut PathQueue,
     hits: &HitQueue,
     shadows: &mut ShadowQueue,
@@ -76,7 +79,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
         let slot = path.slot;
         let (triangle, t) = (hits.triangle[i], hits.t[i]);
         let gathered = &mut radiance[slot as usize];
-        let vertex = shade_vertex::<E, F>(world, bounce, &mut path, gathered, triangle, t);
+        let vertex = shade_vertex::<E, F>(world, depth, &mut path, gathered, triangle, t);
         paths.set(i, path);
         counts.missed += usize::from(vertex.missed);
         counts.texture_lookups += usize::from(vertex.texture_lookup);
@@ -106,15 +109,17 @@ pub struct Vertex {
     pub dielectric: bool,
 }
 
-/// Shades one path's vertex `bounce`, whose ray hit `triangle` at distance `t` (or
-/// [`NO_HIT`]): adds the emission seen to `radiance`, prepares the NEE shadow ray, and turns `path` into
-/// its continuation (or marks it ended). The shade stage runs this over a whole queue; the
+/// Shades one path's vertex `depth.bounce`, whose ray hit `triangle` at distance `t` (or
+/// [`NO_HIT`]): adds the emission seen to `radiance`, prepares the NEE shadow ray, and turns
+/// `path` into its continuation (or marks it ended). At the last vertex the path may have
+/// (`depth.last`) no continuation is sampled, and NEE, the only strategy left for direct light there,
+/// takes its full weight under MIS: a depth cap then cuts only light from farther vertices. The shade stage runs this over a whole queue; the
 /// per-path loop ([`crate::megakernel`]) runs it one path at a time, so both pipelines do
 /// the same arithmetic.
 #[inline(always)]
 pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     world: &World,
-    bounce: u32,
+    depth: Depth,
     path: &mut PathItem,
     radiance: &mut Vec3,
     triangle: u32,
@@ -123,6 +128,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     let mut vertex = Vertex::default();
     let environment_selection = world.environment_selection;
     let lights = &world.lights;
+    let Depth { bounce, last } = depth;
     let d = |which| dim::at_bounce(bounce, which);
 
     if triangle == NO_HIT {
@@ -241,7 +247,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
             let wi = to_local(light.direction);
             let f_cos = bsdf.eval_among::<F>(wo, wi);
             if f_cos.max_element() > 0.0 {
-                let weight = if E::MIS {
+                let weight = if E::MIS && !last {
                     power_heuristic(light.pdf, bsdf.pdf_among::<F>(wo, wi))
                 } else {
                     1.0
@@ -274,9 +280,13 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     }
 
     // Contribution from other reflectors: one continuation direction.
-    let u = Vec2::from(uniform2(key, d(dim::DIRECTION_U)));
     vertex.dielectric =
         kinds::has(F::KINDS, kinds::DIELECTRIC) && matches!(bsdf, Bsdf::Dielectric { .. });
+    if last {
+        path.alive = false;
+        return vertex;
+    }
+    let u = Vec2::from(uniform2(key, d(dim::DIRECTION_U)));
     let sample = if E::UNIFORM_HEMISPHERE && !bsdf.is_delta_among::<F>() {
         let mut wi = uniform_hemisphere(u);
         if wo.z < 0.0 {
