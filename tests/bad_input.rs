@@ -259,3 +259,47 @@ fn environment_sections_that_cannot_be_used() {
     let case = Case::new(&[("scene.toml", Some(&negative))]);
     assert_clean_error(&case.render("scene.toml", &[]), &["environment.radiance"]);
 }
+
+/// The path policy's refusals: a branching tree without a depth cap or beyond the path
+/// budget, branching on the per-path loop, `--branching` for another estimator, a depth
+/// cap for `direct`. Each is an error before the render starts, never an exhausted memory.
+#[test]
+fn impossible_estimator_settings_are_refused() {
+    let case = Case::new(&[]);
+    let refused: [(&[&str], &[&str]); 5] = [
+        (&["--estimator", "branching"], &["--max-depth"]),
+        (
+            &[
+                "--estimator",
+                "branching",
+                "--branching",
+                "4",
+                "--max-depth",
+                "10",
+            ],
+            &["4^9", "65536"],
+        ),
+        (
+            &[
+                "--estimator",
+                "branching",
+                "--max-depth",
+                "3",
+                "--pipeline",
+                "megakernel",
+            ],
+            &["wavefront"],
+        ),
+        (&["--branching", "3"], &["--estimator branching"]),
+        (&["--estimator", "direct", "--max-depth", "3"], &["direct"]),
+    ];
+    for (flags, expected) in refused {
+        let o = case.render("scene.toml", flags);
+        assert!(!o.status.success(), "{flags:?} was accepted");
+        let err = stderr(&o);
+        assert!(!err.contains("panicked"), "{flags:?}: {err}");
+        for e in expected {
+            assert!(err.contains(e), "{flags:?}: `{e}` not in {err}");
+        }
+    }
+}

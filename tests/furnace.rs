@@ -107,6 +107,19 @@ fn furnace_bsdf_only_rho_0_9_equals_le_over_one_minus_rho() {
     );
 }
 
+/// The lecture's first path tracer: no NEE, so only emission hit by a uniform-hemisphere
+/// ray counts. ρ = 0.5 keeps its second moment per bounce, 4ρ²/(3 P_RR) = 0.42, below 1.
+#[test]
+fn furnace_hemisphere_only_rho_0_5_equals_le_over_one_minus_rho() {
+    check_furnace(
+        EstimatorKind::HemisphereOnly,
+        0.5,
+        u32::MAX,
+        256,
+        exact_unbounded(0.5),
+    );
+}
+
 #[test]
 fn furnace_lecture_rho_0_5_equals_le_over_one_minus_rho() {
     check_furnace(
@@ -218,7 +231,10 @@ fn closed_box_and_sphere_leak_no_ray_and_block_no_shadow_ray() {
                 shadow - unblocked
             );
             assert!(rays > 1_000_000);
-            if estimator != EstimatorKind::Bsdf {
+            if !matches!(
+                estimator,
+                EstimatorKind::Bsdf | EstimatorKind::HemisphereOnly
+            ) {
                 assert!(shadow > 500_000, "NEE estimators trace shadow rays");
             }
             assert_eq!(

@@ -86,7 +86,8 @@ fn direct_light_case(size: f32, distance: f32, tilt_degrees: f32) -> (SceneInput
 
 /// Case 1: the plane's radiance under one polygonal light equals ρ/π · E from Lambert's
 /// formula, for lights from 1e-4 to 10 across, 1e-3 to 1e4 away, tilted up to 89.9°, with
-/// `mis` (the default). NEE alone (`cosine`) is held to it only where the light is no wider
+/// `mis` (the default). NEE alone (`cosine`, and the baselines `whitted` and `direct`, which
+/// are NEE alone at the first hit) is held to it only where the light is no wider
 /// than its distance: under a light 1000× wider than its distance its mean is carried by
 /// samples landing within about that distance of the foot point, a 1e-6 share of the light,
 /// so at 4096 samples the sample σ says nothing (measured: 0.0028 ± 0.0018 against 0.159;
@@ -111,8 +112,15 @@ fn direct_light_from_one_polygon_equals_lamberts_formula() {
     ];
     for (size, distance, tilt) in cases {
         let (scene, camera, exact) = direct_light_case(size, distance, tilt);
+        // `whitted` and `direct` (NEE at the first hit, then stop) are exact here too:
+        // nothing but the light reaches the plane.
         let estimators: &[EstimatorKind] = if size <= distance {
-            &[EstimatorKind::Mis, EstimatorKind::Cosine]
+            &[
+                EstimatorKind::Mis,
+                EstimatorKind::Cosine,
+                EstimatorKind::Whitted,
+                EstimatorKind::Direct,
+            ]
         } else {
             &[EstimatorKind::Mis]
         };
