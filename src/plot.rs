@@ -12,14 +12,19 @@ use std::sync::Once;
 const WIDTH: u32 = 1200;
 const HEIGHT: u32 = 500;
 
-/// Line colours, one per estimator in order of appearance.
-const COLOURS: [RGBColor; 6] = [
+/// Line colours, one per estimator in order of appearance (the ten of Tableau's palette,
+/// so that every `--estimator` of one run gets its own).
+const COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
 ];
 
 /// Writes the two panels for `rows` (any number of estimators) to `path` as a PNG.

@@ -8,6 +8,10 @@
 //!                          accumulate ◀── ended paths' radiance
 //! ```
 //!
+//! Two stages exist only where they are needed: escape (rays that left a scene with an
+//! environment) after shade, and branch (the `branching` estimator's children) between
+//! intersect and shade.
+//!
 //! Every stage is a plain function over whole queues, deterministic given its inputs, with
 //! no hidden state, no allocation and no I/O. The driver (the `wavepath` crate's pipeline)
 //! runs a cache-sized batch of paths through all stages on each worker thread.
