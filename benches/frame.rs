@@ -19,7 +19,7 @@ fn frame(c: &mut Criterion) {
         .sample_size(20)
         .measurement_time(Duration::from_secs(8));
     group.throughput(Throughput::Elements(256 * 256 * u64::from(SPP)));
-    for estimator in EstimatorKind::ALL {
+    for estimator in EstimatorKind::SINGLE_PATH {
         let overrides = Overrides {
             spp: Some(SPP),
             estimator: Some(estimator),
