@@ -143,8 +143,8 @@ impl RenderSettings {
             EstimatorKind::Branching => {
                 if !capped {
                     bail!(
-                        "--estimator branching needs --max-depth D: with N children per vertex \
-                         an unbounded path tree never ends"
+                        "--estimator branching needs --max-depth D (in converge: branching:D): \
+                         with N children per vertex an unbounded path tree never ends"
                     );
                 }
                 if self.branching == 0 {
