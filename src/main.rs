@@ -144,6 +144,11 @@ struct RenderArgs {
     /// Samples per pixel [default: the scene file's render.spp, 64 for a bare OBJ].
     #[arg(long)]
     spp: Option<u32>,
+    /// Render only sample indices A (inclusive) to B (exclusive) of every pixel, instead of
+    /// 0..spp: a shard of a longer render. A sample's random numbers depend on its index,
+    /// not on the range, so shards are independent.
+    #[arg(long, value_name = "A..B", value_parser = parse_sample_range, conflicts_with = "spp")]
+    sample_range: Option<(u32, u32)>,
     /// Seed of the random numbers; the image bits depend only on scene, spp and seed.
     #[arg(long)]
     seed: Option<u64>,
@@ -276,6 +281,22 @@ enum EstimatorArg {
     Whitted,
     Direct,
     Branching,
+}
+
+/// `A..B`, for `render --sample-range`.
+fn parse_sample_range(text: &str) -> Result<(u32, u32), String> {
+    let (a, b) = text
+        .split_once("..")
+        .ok_or_else(|| format!("`{text}` is not a range A..B"))?;
+    let index = |s: &str| {
+        s.parse::<u32>()
+            .map_err(|_| format!("`{s}` in `{text}` is not a sample index"))
+    };
+    let (a, b) = (index(a)?, index(b)?);
+    if a >= b {
+        return Err(format!("the range {text} is empty (A must be below B)"));
+    }
+    Ok((a, b))
 }
 
 /// `NAME` or `NAME:D` (a depth cap of D vertices), for `converge --estimator`.
@@ -461,6 +482,7 @@ fn run(cli: Cli) -> Result<()> {
 fn render_command(args: RenderArgs) -> Result<()> {
     let overrides = Overrides {
         spp: args.spp,
+        sample_range: args.sample_range,
         seed: args.seed,
         width: args.width,
         height: args.height,
@@ -545,6 +567,7 @@ fn render_command(args: RenderArgs) -> Result<()> {
         "height": prepared.world.camera.height(),
         "threads": settings.threads,
         "spp": settings.spp,
+        "sample_range": [settings.first_sample, settings.first_sample + settings.spp],
         "seed": settings.seed,
         "seconds": output.seconds,
         "load_seconds": prepared.load_seconds,

@@ -75,6 +75,10 @@ impl PipelineKind {
 pub struct RenderSettings {
     /// Samples per pixel.
     pub spp: u32,
+    /// Index of the first sample of every pixel [`render`] renders: it renders sample
+    /// indices `first_sample .. first_sample + spp`. A sample's random numbers depend on its
+    /// index, not on the range, so ranges render independently (a shard of a longer render).
+    pub first_sample: u32,
     /// Seed of the random numbers.
     pub seed: u64,
     /// Worker threads.
@@ -101,6 +105,7 @@ impl Default for RenderSettings {
     fn default() -> Self {
         Self {
             spp: 16,
+            first_sample: 0,
             seed: 0,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             estimator: EstimatorKind::default(),
@@ -215,7 +220,7 @@ pub struct PassProgress {
     pub done: u32,
     /// Passes in all.
     pub total: u32,
-    /// Samples per pixel finished.
+    /// Samples per pixel finished (of this call's range).
     pub spp_done: u32,
     /// Seconds since the render began.
     pub seconds: f64,
@@ -289,15 +294,25 @@ pub fn batch_shape(settings: &RenderSettings) -> (u32, u32) {
     (samples, side)
 }
 
-/// Renders `world` with `settings` (samples 0 .. spp of every pixel), calling `on_pass`
-/// after every pass.
+/// Renders `world` with `settings` (samples `first_sample .. first_sample + spp` of every
+/// pixel), calling `on_pass` after every pass.
 pub fn render(
     world: &World,
     settings: &RenderSettings,
     on_pass: impl FnMut(PassProgress),
 ) -> Result<RenderOutput> {
     let mut film = film_for(world, settings, false);
-    let run = render_samples(world, settings, &mut film, 0..settings.spp, on_pass)?;
+    let end = settings
+        .first_sample
+        .checked_add(settings.spp)
+        .context("the sample range ends beyond 2^32 - 1")?;
+    let run = render_samples(
+        world,
+        settings,
+        &mut film,
+        settings.first_sample..end,
+        on_pass,
+    )?;
     Ok(RenderOutput {
         film,
         profile: run.profile,
@@ -340,6 +355,7 @@ pub fn render_samples(
     samples: std::ops::Range<u32>,
     mut on_pass: impl FnMut(PassProgress),
 ) -> Result<SampleRun> {
+    let samples_start = samples.start;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads.max(1))
         .build()
@@ -397,7 +413,7 @@ pub fn render_samples(
         on_pass(PassProgress {
             done: pass + 1,
             total: passes,
-            spp_done: first + samples,
+            spp_done: first - samples_start + samples,
             seconds: start.elapsed().as_secs_f64(),
         });
     }

@@ -15,6 +15,8 @@ use wavepath_stages::world::{BvhKind, World};
 pub struct Overrides {
     /// Samples per pixel.
     pub spp: Option<u32>,
+    /// Render only sample indices `start .. end` of every pixel (a shard); sets the spp.
+    pub sample_range: Option<(u32, u32)>,
     /// Random seed.
     pub seed: Option<u64>,
     /// Image width.
@@ -61,7 +63,16 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     scene.warnings.iter().for_each(|w| warn(w));
     let width = overrides.width.unwrap_or(scene.width);
     let height = overrides.height.unwrap_or(scene.height);
-    let spp = overrides.spp.unwrap_or(scene.spp);
+    let (first_sample, spp) = match overrides.sample_range {
+        Some((start, end)) if overrides.spp.is_some() => {
+            bail!("give --spp or --sample-range {start}..{end}, not both")
+        }
+        Some((start, end)) if start >= end => {
+            bail!("the sample range {start}..{end} is empty")
+        }
+        Some((start, end)) => (start, end - start),
+        None => (0, overrides.spp.unwrap_or(scene.spp)),
+    };
     if width == 0 || height == 0 {
         bail!("resolution must be positive, got {width}x{height}");
     }
@@ -77,6 +88,7 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     let defaults = RenderSettings::default();
     let settings = RenderSettings {
         spp,
+        first_sample,
         seed: overrides.seed.unwrap_or(scene.seed),
         threads: overrides.threads.unwrap_or(defaults.threads).max(1),
         estimator: overrides.estimator.unwrap_or_default(),

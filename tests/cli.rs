@@ -133,6 +133,11 @@ fn help_explains_every_render_flag() {
         "--stats",
         "--pipeline",
         "--no-specialize",
+        "--max-depth",
+        "--branching",
+        "--sample-range",
+        "--sampler",
+        "--reference",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}");
     }
@@ -184,4 +189,52 @@ fn stats_json_lists_stages_and_what_the_scene_left_out() {
         "{left:?}"
     );
     assert_eq!(stats["paths"], 16 * 16 * 2);
+}
+
+/// `--sample-range A..B` renders sample indices A..B of every pixel: 0..8 is `--spp 8`
+/// byte for byte, 8..16 is another, independent image, and empty or doubly given ranges are
+/// refused.
+#[test]
+fn sample_range_renders_those_sample_indices() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scene = scene_path("cornell-box/scene.toml");
+    let scene = scene.to_str().expect("utf-8");
+    let run = |range: &[&str], out: &str| {
+        let mut args = vec![
+            "render", scene, "--width", "16", "--height", "16", "--out", out,
+        ];
+        args.extend_from_slice(range);
+        wavepath(&args, dir.path())
+    };
+    for (flags, out) in [
+        (&["--spp", "8"][..], "whole.exr"),
+        (&["--sample-range", "0..8"][..], "first.exr"),
+        (&["--sample-range", "8..16"][..], "second.exr"),
+    ] {
+        let o = run(flags, out);
+        assert!(
+            o.status.success(),
+            "{flags:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let read = |name: &str| std::fs::read(dir.path().join(name)).expect("the EXR exists");
+    assert_eq!(read("whole.exr"), read("first.exr"), "0..8 is --spp 8");
+    assert_ne!(
+        read("first.exr"),
+        read("second.exr"),
+        "8..16 is other samples"
+    );
+    for flags in [
+        &["--sample-range", "8..8"][..],
+        &["--sample-range", "9..3"][..],
+        &["--sample-range", "0..4", "--spp", "4"][..],
+    ] {
+        let o = run(flags, "refused.exr");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && !err.contains("panicked"),
+            "{flags:?}: {err}"
+        );
+    }
 }
