@@ -58,20 +58,14 @@ fn main() -> Result<()> {
         |_| {},
     )?;
     let scene = &prepared.scene;
+    // The sphere takes the floor's material (the box's white).
     let white = scene
         .input
         .triangles
         .iter()
+        .find(|t| t.positions.iter().all(|p| p.y == -1.0 && p.x.abs() > 0.99))
         .map(|t| t.material)
-        .max_by_key(|&m| {
-            scene
-                .input
-                .triangles
-                .iter()
-                .filter(|t| t.material == m)
-                .count()
-        })
-        .context("the Cornell box has triangles")?;
+        .context("the Cornell box has a floor at y = -1 spanning x = ±1")?;
     let base = RenderSettings {
         spp: 4,
         threads: 2,

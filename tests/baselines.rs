@@ -10,7 +10,7 @@
 
 mod common;
 
-use common::{assert_blocks_agree, scene_path};
+use common::{assert_blocks_agree, film_bits as bits, scene_path};
 use wavepath::film::Film;
 use wavepath::pipeline::render;
 use wavepath::render::{Overrides, prepare};
@@ -30,23 +30,6 @@ fn cornell(overrides: Overrides, width: u32) -> Film {
     render(&prepared.world, &prepared.settings, |_| {})
         .expect("renders")
         .film
-}
-
-/// Every pixel's (Σ, Σ², count), bit for bit.
-fn bits(film: &Film) -> Vec<[u64; 7]> {
-    let mut out = Vec::new();
-    film.for_each_pixel(|_, _, sum, sum_sq, count| {
-        out.push([
-            sum[0].to_bits(),
-            sum[1].to_bits(),
-            sum[2].to_bits(),
-            sum_sq[0].to_bits(),
-            sum_sq[1].to_bits(),
-            sum_sq[2].to_bits(),
-            u64::from(count),
-        ])
-    });
-    out
 }
 
 /// One vertex is the emission a camera ray sees plus direct light by NEE, whatever the

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{row_major_sums, scene_path};
+use common::{row_major_sums, scene_path, sum_bits as bits};
 use wavepath::pipeline::{film_for, render, render_samples};
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
@@ -31,17 +31,6 @@ fn sums(
             .expect("renders")
             .film,
     )
-}
-
-fn bits(v: &[([f64; 3], [f64; 3], u32)]) -> Vec<u64> {
-    v.iter()
-        .flat_map(|(s, s2, n)| {
-            s.iter()
-                .chain(s2)
-                .map(|x| x.to_bits())
-                .chain([u64::from(*n)])
-        })
-        .collect()
 }
 
 #[test]

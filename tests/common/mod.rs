@@ -178,6 +178,23 @@ pub fn row_major_sums(film: &Film) -> Vec<([f64; 3], [f64; 3], u32)> {
     out
 }
 
+/// The bits of per-pixel (Σ, Σ², count) triples, for comparing films exactly.
+pub fn sum_bits(sums: &[([f64; 3], [f64; 3], u32)]) -> Vec<u64> {
+    sums.iter()
+        .flat_map(|(s, s2, n)| {
+            s.iter()
+                .chain(s2)
+                .map(|x| x.to_bits())
+                .chain([u64::from(*n)])
+        })
+        .collect()
+}
+
+/// The bits of every pixel's (Σ, Σ², count) of `film`, in row-major order.
+pub fn film_bits(film: &Film) -> Vec<u64> {
+    sum_bits(&row_major_sums(film))
+}
+
 /// Renders `relative` (under `scenes/`) at `width` × `height`, `spp`, with `estimator` and
 /// `seed`, on 2 threads; returns the film.
 pub fn render_scene(
