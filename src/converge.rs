@@ -118,7 +118,9 @@ pub fn converge(
             break;
         }
         let next = next_spp(spp, budget);
-        let run = render_samples(world, settings, &mut film, spp..next, |_| {})?;
+        let run = render_samples(world, settings, &mut film, spp..next, |_, _| {
+            std::ops::ControlFlow::Continue(())
+        })?;
         seconds += run.seconds;
         rays += run.profile.closest_rays + run.profile.shadow_rays;
         spp = next;

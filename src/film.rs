@@ -63,8 +63,10 @@ impl Film {
                 }
                 let (n_odd, n_even) = (f64::from(count_odd), f64::from(count - count_odd));
                 for c in 0..3 {
-                    let odd_mean = odd.sum[i][c] / n_odd;
-                    let even_mean = (tile.sum[i][c] - odd.sum[i][c]) / n_even;
+                    let mut even_sum = tile.sum[i][c];
+                    even_sum.sub(&odd.sum[i][c]);
+                    let odd_mean = odd.sum[i][c].to_f64() / n_odd;
+                    let even_mean = even_sum.to_f64() / n_even;
                     let variance = 0.25 * (even_mean - odd_mean).powi(2);
                     squared += variance;
                     // even · odd estimates μ² without bias (the halves are independent);
@@ -93,7 +95,7 @@ impl Film {
         for tile in &self.tiles {
             for i in 0..tile.tile.pixels() {
                 let (x, y) = tile.tile.pixel(i);
-                f(x, y, tile.sum[i], tile.sum_sq[i], tile.count[i]);
+                f(x, y, tile.sum_f64(i), tile.sum_sq[i], tile.count[i]);
             }
         }
     }

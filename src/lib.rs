@@ -5,11 +5,15 @@
 
 #![warn(missing_docs)]
 
+pub mod atomic_file;
+pub mod checkpoint;
 pub mod compare;
 pub mod converge;
 pub mod features;
 pub mod film;
+pub mod film_file;
 pub mod image;
+pub mod merge;
 pub mod pipeline;
 pub mod plot;
 pub mod procedural;

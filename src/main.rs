@@ -5,11 +5,16 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use wavepath::checkpoint::{CheckpointPlan, render_checkpointed};
 use wavepath::compare::{compare, compare_where, is_lit_non_emitter};
 use wavepath::converge::{Budget, CSV_HEADER, converge};
+use wavepath::film_file::{FilmIdentity, FilmState, format_ranges};
 use wavepath::image::Image;
-use wavepath::pipeline::{DEFAULT_BRANCHING, PipelineKind, RenderSettings, render};
+use wavepath::pipeline::{DEFAULT_BRANCHING, PipelineKind, RenderSettings};
 use wavepath::render::{Overrides, prepare};
+use wavepath::scene::hash::scene_hash;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::world::BvhKind;
@@ -27,9 +32,16 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene (a scene.toml, or a bare .obj framed by a default camera) to
-    /// OUT.exr (linear RGB, the film's mean) and OUT.png (sRGB preview). The last line on
-    /// stdout is a JSON summary of what the render cost.
+    /// OUT.exr (linear RGB, the film's mean, with layers for the variance of the mean, the
+    /// sample count and the film's exact sums) and OUT.png (sRGB preview). The last line on
+    /// stdout is a JSON summary of what the render cost. With --checkpoint, survives being
+    /// killed; SIGINT/SIGTERM stop it cleanly after the current pass.
     Render(RenderArgs),
+    /// Add up the shards of a render (`render --sample-range` on several machines) into
+    /// one EXR: the mean and count are bit-identical to one process rendering every part's
+    /// samples. Refuses parts of another scene or settings, overlapping ranges, and gaps
+    /// (unless --allow-gaps).
+    Merge(MergeArgs),
     /// Error against run time: render progressively (passes doubling the spp) with each
     /// estimator and record, after every pass, the render seconds, spp, paths, rays, RMSE,
     /// relMSE and efficiency 1/(relMSE·s) as CSV. The error is measured against
@@ -214,6 +226,44 @@ struct RenderArgs {
     /// Also compare the result with this reference EXR and print the error.
     #[arg(long)]
     reference: Option<PathBuf>,
+    /// Write the film's whole state to FILE (the same EXR format as the output) every
+    /// --checkpoint-every seconds, atomically (temporary file, fsync, rename), at the end,
+    /// and when stopped by SIGINT/SIGTERM: a kill loses at most one interval.
+    #[arg(long, value_name = "FILE.exr")]
+    checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 300.0,
+        requires = "checkpoint"
+    )]
+    checkpoint_every: f64,
+    /// Continue from --checkpoint if the file exists (else start afresh, so that the same
+    /// command serves a first run and a requeued one). The checkpoint must be of the same
+    /// scene files and settings and start at the same sample; the result is bit-identical
+    /// to an uninterrupted render. A larger --spp than the checkpoint's extends it.
+    #[arg(long, requires = "checkpoint")]
+    resume: bool,
+    /// Exit status when SIGINT/SIGTERM stopped the render before its last sample (the image
+    /// and checkpoint are written all the same): e.g. 75 (EX_TEMPFAIL), so that a batch
+    /// system sees the task as unfinished and retries it, resuming.
+    #[arg(long, value_name = "CODE", default_value_t = 0)]
+    stopped_exit_code: u8,
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// The parts: EXR files written by `wavepath render` (or by an earlier merge).
+    #[arg(required = true)]
+    parts: Vec<PathBuf>,
+    /// The merged EXR; its PNG preview is written beside it.
+    #[arg(long)]
+    out: PathBuf,
+    /// Merge even if some sample indices between the lowest and the highest are in no part
+    /// (the result records exactly which ranges it holds).
+    #[arg(long)]
+    allow_gaps: bool,
 }
 
 #[derive(clap::Args)]
@@ -460,7 +510,7 @@ fn bvh_kind(arg: BvhArg) -> BvhKind {
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -468,18 +518,22 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
+/// Runs the command; its exit status (0, or `render --stopped-exit-code` when a signal
+/// stopped the render).
+fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        Command::Render(args) => render_command(args),
+        Command::Render(args) => return render_command(args),
+        Command::Merge(args) => merge_command(args),
         Command::Compare(args) => compare_command(args),
         Command::Converge(args) => converge_command(args),
         Command::Gen(GenCommand::Icosphere(args)) => icosphere_command(args),
         Command::Gen(GenCommand::DisplacedSphere(args)) => displaced_sphere_command(args),
         Command::Rays(args) => rays_command(args),
-    }
+    }?;
+    Ok(ExitCode::SUCCESS)
 }
 
-fn render_command(args: RenderArgs) -> Result<()> {
+fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let overrides = Overrides {
         spp: args.spp,
         sample_range: args.sample_range,
@@ -505,11 +559,28 @@ fn render_command(args: RenderArgs) -> Result<()> {
     if overrides.threads == Some(0) {
         bail!("--threads must be positive");
     }
+    if !(args.checkpoint_every.is_finite() && args.checkpoint_every >= 0.0) {
+        bail!("--checkpoint-every must be a non-negative number of seconds");
+    }
+    let stop = stop_on_signals()?;
     let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from(format!("{}.exr", prepared.scene.name)));
+    if args.checkpoint.as_deref() == Some(out.as_path()) {
+        bail!("--checkpoint and --out must be different files");
+    }
     let reference = args.reference.as_deref().map(Image::read_exr).transpose()?;
+    let identity = FilmIdentity::new(
+        &scene_hash(&prepared.scene.sources)?,
+        &prepared.settings,
+        bvh_kind(args.bvh),
+    );
+    let plan = CheckpointPlan {
+        path: args.checkpoint.clone(),
+        every: std::time::Duration::from_secs_f64(args.checkpoint_every),
+        resume: args.resume,
+    };
 
     let settings = prepared.settings;
     let pixels =
@@ -523,15 +594,23 @@ fn render_command(args: RenderArgs) -> Result<()> {
         ProgressStyle::with_template("{bar:40} pass {pos}/{len} {msg} ETA {eta}")
             .context("progress bar template")?,
     );
-    let output = render(&prepared.world, &settings, |p| {
-        bar.set_position(u64::from(p.done));
-        let mpaths = pixels as f64 * f64::from(p.spp_done) / p.seconds.max(1e-9) * 1e-6;
-        bar.set_message(format!("{} spp, {mpaths:.2} Mpaths/s", p.spp_done));
-    })?;
+    let run = render_checkpointed(
+        &prepared,
+        &identity,
+        &plan,
+        &stop,
+        |p| {
+            bar.set_position(u64::from(p.done));
+            let mpaths = pixels as f64 * f64::from(p.spp_done) / p.seconds.max(1e-9) * 1e-6;
+            bar.set_message(format!("{} spp, {mpaths:.2} Mpaths/s", p.spp_done));
+        },
+        |note| bar.suspend(|| eprintln!("{note}")),
+    )?;
     bar.finish_and_clear();
+    let output = &run.output;
 
-    let image = output.film.mean();
-    image.write_exr(&out)?;
+    let image = run.state.mean();
+    run.state.write(&out)?;
     let png = out.with_extension("png");
     image.write_png(&png)?;
     let left_out = wavepath::features::left_out(&prepared.world, &settings);
@@ -566,8 +645,11 @@ fn render_command(args: RenderArgs) -> Result<()> {
         "width": prepared.world.camera.width(),
         "height": prepared.world.camera.height(),
         "threads": settings.threads,
-        "spp": settings.spp,
-        "sample_range": [settings.first_sample, settings.first_sample + settings.spp],
+        "spp": run.state.spp(),
+        "sample_range": [settings.first_sample, run.state.ranges[0].end],
+        "resumed_from": run.resumed_from,
+        "stopped_by_signal": run.stopped,
+        "checkpoints_written": run.checkpoints,
         "seed": settings.seed,
         "seconds": output.seconds,
         "load_seconds": prepared.load_seconds,
@@ -591,12 +673,28 @@ fn render_command(args: RenderArgs) -> Result<()> {
         summary["rmse"] = all.rmse.into();
         summary["relative_bias"] = serde_json::to_value(all.relative_bias)?;
     }
+    if run.stopped {
+        eprintln!(
+            "stopped by a signal after sample index {} of {}..{} ({} spp); the image holds              what was rendered{}",
+            run.state.ranges[0].end,
+            settings.first_sample,
+            settings.first_sample + settings.spp,
+            run.state.spp(),
+            match &args.checkpoint {
+                Some(c) => format!(
+                    ", and {} can be continued with the same command and --resume",
+                    c.display()
+                ),
+                None => String::new(),
+            }
+        );
+    }
     eprintln!(
         "rendered {} ({}x{}, {} spp, {}) in {:.2} s: {:.2} Mpaths/s, {:.2} Mrays/s -> {}, {}",
         args.scene.display(),
         prepared.world.camera.width(),
         prepared.world.camera.height(),
-        settings.spp,
+        run.state.spp(),
         settings.estimator_label(),
         output.seconds,
         output.paths as f64 / output.seconds * 1e-6,
@@ -605,6 +703,61 @@ fn render_command(args: RenderArgs) -> Result<()> {
         png.display()
     );
     println!("{summary}");
+    Ok(if run.stopped {
+        ExitCode::from(args.stopped_exit_code)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// A flag that SIGINT or SIGTERM raises, so that the render stops after its current pass and
+/// writes what it has; a second signal ends the process at once. SIGXFSZ (a file-size
+/// limit reached) is caught too, so that a write over the limit fails with an error the
+/// render reports instead of killing it.
+fn stop_on_signals() -> Result<Arc<AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM, SIGXFSZ};
+    let stop = Arc::new(AtomicBool::new(false));
+    for (signal, status) in [(SIGINT, 130), (SIGTERM, 143)] {
+        // Registered first, so it sees the flag still false at the first signal.
+        signal_hook::flag::register_conditional_shutdown(signal, status, Arc::clone(&stop))
+            .context("cannot install the signal handlers")?;
+        signal_hook::flag::register(signal, Arc::clone(&stop))
+            .context("cannot install the signal handlers")?;
+    }
+    signal_hook::flag::register(SIGXFSZ, Arc::new(AtomicBool::new(false)))
+        .context("cannot install the signal handlers")?;
+    Ok(stop)
+}
+
+fn merge_command(args: MergeArgs) -> Result<()> {
+    let parts: Vec<(PathBuf, FilmState)> = args
+        .parts
+        .iter()
+        .map(|path| Ok((path.clone(), FilmState::read(path)?)))
+        .collect::<Result<_>>()?;
+    let merged = wavepath::merge::merge(&parts, args.allow_gaps)?;
+    merged.write(&args.out)?;
+    let png = args.out.with_extension("png");
+    merged.mean().write_png(&png)?;
+    eprintln!(
+        "merged {} parts ({}) -> {}, {}: sample indices {}, {} spp",
+        parts.len(),
+        wavepath::merge::describe(&parts),
+        args.out.display(),
+        png.display(),
+        format_ranges(&merged.ranges),
+        merged.spp()
+    );
+    println!(
+        "{}",
+        serde_json::json!({
+            "out": args.out.display().to_string(),
+            "parts": parts.len(),
+            "sample_ranges": format_ranges(&merged.ranges),
+            "spp": merged.spp(),
+            "nan_or_inf_dropped": merged.dropped,
+        })
+    );
     Ok(())
 }
 

@@ -19,6 +19,7 @@ use crossbeam::utils::CachePadded;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::marker::PhantomData;
+use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::time::Instant;
 use wavepath_stages::accumulate::accumulate;
@@ -222,6 +223,9 @@ pub struct PassProgress {
     pub total: u32,
     /// Samples per pixel finished (of this call's range).
     pub spp_done: u32,
+    /// The sample index after the last one finished: every pixel now holds the samples
+    /// of the call's range below it.
+    pub next_sample: u32,
     /// Seconds since the render began.
     pub seconds: f64,
 }
@@ -299,7 +303,7 @@ pub fn batch_shape(settings: &RenderSettings) -> (u32, u32) {
 pub fn render(
     world: &World,
     settings: &RenderSettings,
-    on_pass: impl FnMut(PassProgress),
+    mut on_pass: impl FnMut(PassProgress),
 ) -> Result<RenderOutput> {
     let mut film = film_for(world, settings, false);
     let end = settings
@@ -311,7 +315,10 @@ pub fn render(
         settings,
         &mut film,
         settings.first_sample..end,
-        on_pass,
+        |progress, _| {
+            on_pass(progress);
+            ControlFlow::Continue(())
+        },
     )?;
     Ok(RenderOutput {
         film,
@@ -342,18 +349,22 @@ pub struct SampleRun {
     pub seconds: f64,
     /// Paths traced (pixels × samples).
     pub paths: u64,
+    /// The sample index after the last one rendered: `samples.end`, or less if `on_pass`
+    /// stopped the render.
+    pub next_sample: u32,
 }
 
 /// Adds samples `samples` (sample indices, the same for every pixel) of `world` to `film`
-/// (whose tiles set the batches' pixels), calling `on_pass` after every pass. Sample
-/// indices key the random numbers, so rendering 0..a then a..b gives the same film bits as
-/// 0..b in one call.
+/// (whose tiles set the batches' pixels), calling `on_pass` with the film after every
+/// pass; `on_pass` returning `Break` ends the render there (every pixel then holds the same
+/// samples). Sample indices key the random numbers, so rendering 0..a then a..b gives the
+/// same film bits as 0..b in one call.
 pub fn render_samples(
     world: &World,
     settings: &RenderSettings,
     film: &mut Film,
     samples: std::ops::Range<u32>,
-    mut on_pass: impl FnMut(PassProgress),
+    mut on_pass: impl FnMut(PassProgress, &Film) -> ControlFlow<()>,
 ) -> Result<SampleRun> {
     let samples_start = samples.start;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -378,6 +389,7 @@ pub fn render_samples(
     let features = SceneFeatures::of(world);
 
     let start = Instant::now();
+    let mut next_sample = samples.start;
     for pass in 0..passes {
         let first = samples.start + pass * samples_per_pass;
         let samples = samples_per_pass.min(samples.end - first);
@@ -410,12 +422,17 @@ pub fn render_samples(
                 }
             });
         });
-        on_pass(PassProgress {
+        next_sample = first + samples;
+        let progress = PassProgress {
             done: pass + 1,
             total: passes,
-            spp_done: first - samples_start + samples,
+            spp_done: next_sample - samples_start,
+            next_sample,
             seconds: start.elapsed().as_secs_f64(),
-        });
+        };
+        if on_pass(progress, film).is_break() {
+            break;
+        }
     }
     let seconds = start.elapsed().as_secs_f64();
 
@@ -427,12 +444,14 @@ pub fn render_samples(
                 .profile,
         );
     }
-    let paths =
-        u64::from(world.camera.width()) * u64::from(world.camera.height()) * u64::from(count);
+    let paths = u64::from(world.camera.width())
+        * u64::from(world.camera.height())
+        * u64::from(next_sample - samples_start);
     Ok(SampleRun {
         profile,
         seconds,
         paths,
+        next_sample,
     })
 }
 

@@ -3,7 +3,7 @@
 
 use crate::pipeline::{PipelineKind, RenderSettings};
 use crate::scene::{self, Scene};
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use std::path::Path;
 use std::time::Instant;
 use wavepath_stages::estimator::EstimatorKind;
@@ -82,7 +82,9 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     if overrides.branching.is_some() && overrides.estimator != Some(EstimatorKind::Branching) {
         bail!("--branching N applies to --estimator branching only");
     }
-    let camera = scene.camera(width, height)?;
+    let camera = scene
+        .camera(width, height)
+        .with_context(|| path.display().to_string())?;
     let world = World::build(&scene.input, camera, overrides.bvh.unwrap_or_default())
         .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     let defaults = RenderSettings::default();

@@ -303,3 +303,51 @@ fn impossible_estimator_settings_are_refused() {
         }
     }
 }
+
+/// The corpus in tests/bad-input/ (malformed scene files, OBJs, MTLs and film EXRs, and
+/// whatever fuzzing under fuzz/ finds): each loads to an error naming the file, never a
+/// panic, and never a scene. `good.obj`/`good.mtl` are the valid mesh the scene files use;
+/// `*.mtl` files are read through the OBJs that name them.
+#[test]
+fn every_file_of_the_bad_input_corpus_is_refused_with_an_error() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad-input");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&corpus)
+        .expect("the corpus folder")
+        .map(|e| e.expect("an entry").path())
+        .collect();
+    files.sort();
+    let mut tried = 0;
+    for path in &files {
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .expect("utf-8 name");
+        let outcome = std::panic::catch_unwind(|| -> Option<String> {
+            match path.extension().and_then(|e| e.to_str()) {
+                Some("toml" | "obj") if !name.starts_with("good.") => Some(
+                    match wavepath::render::prepare(path, &Default::default(), |_| {}) {
+                        Ok(_) => "accepted".to_string(),
+                        Err(e) => format!("{e:#}"),
+                    },
+                ),
+                Some("exr") => Some(match wavepath::film_file::FilmState::read(path) {
+                    Ok(_) => "accepted".to_string(),
+                    Err(e) => format!("{e:#}"),
+                }),
+                _ => None,
+            }
+        });
+        let Some(message) = outcome.unwrap_or_else(|_| panic!("{name}: panicked")) else {
+            continue;
+        };
+        tried += 1;
+        assert_ne!(message, "accepted", "{name} was accepted");
+        // The file itself, or the file it refers to that is at fault (an MTL, a missing
+        // OBJ): a path in the corpus folder.
+        assert!(
+            message.contains(name) || message.contains("bad-input/"),
+            "{name}: the error does not name the file: {message}"
+        );
+    }
+    assert!(tried >= 25, "only {tried} corpus files");
+}

@@ -27,7 +27,10 @@ fn half_difference_is_an_unbiased_estimate_of_the_squared_error() {
         ..Default::default()
     };
     let mut film = film_for(&world, &settings, true);
-    render_samples(&world, &settings, &mut film, 0..8, |_| {}).expect("renders");
+    render_samples(&world, &settings, &mut film, 0..8, |_, _| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .expect("renders");
 
     let mut differences = Vec::new();
     for tile in &film.tiles {
@@ -37,9 +40,10 @@ fn half_difference_is_an_unbiased_estimate_of_the_squared_error() {
             assert_eq!((n, n_odd), (8.0, 4.0));
             // One channel: in a grey furnace the three are the same numbers, not three
             // independent draws.
-            let mean = tile.sum[i][0] / n;
-            let odd_mean = odd.sum[i][0] / n_odd;
-            let even_mean = (tile.sum[i][0] - odd.sum[i][0]) / (n - n_odd);
+            let (sum, odd_sum) = (tile.sum[i][0].to_f64(), odd.sum[i][0].to_f64());
+            let mean = sum / n;
+            let odd_mean = odd_sum / n_odd;
+            let even_mean = (sum - odd_sum) / (n - n_odd);
             let true_error = (mean - exact).powi(2);
             let estimate = 0.25 * (even_mean - odd_mean).powi(2);
             differences.push(true_error - estimate);

@@ -86,7 +86,10 @@ fn rendering_in_two_sample_ranges_equals_one_render() {
     let whole = render(world, settings, |_| {}).expect("renders").film;
     let mut split = film_for(world, settings, false);
     for range in [0..5, 5..24] {
-        render_samples(world, settings, &mut split, range, |_| {}).expect("renders");
+        render_samples(world, settings, &mut split, range, |_, _| {
+            std::ops::ControlFlow::Continue(())
+        })
+        .expect("renders");
     }
     assert_eq!(bits(&row_major_sums(&whole)), bits(&row_major_sums(&split)));
 }

@@ -411,9 +411,10 @@ fn degenerate_geometry_gives_no_nan_and_no_crash() {
     }
 }
 
-/// Case 7: 1e8 samples of a constant into one pixel return the constant to within f64
-/// rounding (n · ε relative), and a pixel's sum does not depend on the order of its samples
-/// beyond that bound.
+/// Case 7: 1e8 samples of a constant into one pixel return the constant (the issue asks for
+/// f64 rounding; the film's sums are exact, so here it is the constant's own bits, since
+/// 1e8 · 0.1f32 has 43 significant bits), and a pixel's sum does not depend on the order of
+/// its samples at all: 1e6 different samples summed forward and backward give the same bits.
 #[test]
 fn long_accumulation_keeps_a_constant_and_does_not_depend_on_order() {
     let tile = Tile {
@@ -430,12 +431,8 @@ fn long_accumulation_keeps_a_constant_and_does_not_depend_on_order() {
     }
     let n = f64::from(film.count[0]);
     assert_eq!(n, 1e8);
-    let mean = film.sum[0][0] / n;
-    let exact = f64::from(0.1f32);
-    assert!(
-        ((mean - exact) / exact).abs() < n * f64::EPSILON,
-        "mean {mean} vs {exact}"
-    );
+    let mean = film.sum_f64(0)[0] / n;
+    assert_eq!(mean, f64::from(0.1f32));
 
     // 1e6 different samples, summed in increasing sample order and in reverse.
     let samples: Vec<Vec3> = (0..1_000_000u32)
@@ -452,11 +449,7 @@ fn long_accumulation_keeps_a_constant_and_does_not_depend_on_order() {
         accumulate(values, 0, &mut f);
         f.sum[0][0]
     };
-    let (forward, backward) = (sum_of(&samples), sum_of(&reversed));
-    assert!(
-        ((forward - backward) / forward).abs() < 1e6 * f64::EPSILON,
-        "{forward} vs {backward}"
-    );
+    assert_eq!(sum_of(&samples), sum_of(&reversed));
 }
 
 /// Case 8: NaN and infinite samples are dropped and counted, never added to the film.
@@ -479,11 +472,12 @@ fn nan_and_infinite_samples_are_dropped_and_counted() {
     let dropped = accumulate(&samples, 0, &mut film);
     assert_eq!((dropped, film.dropped), (2, 2));
     assert_eq!(film.count, [1, 1]);
-    assert_eq!(film.sum, [[1.0; 3], [2.0; 3]]);
+    assert_eq!([film.sum_f64(0), film.sum_f64(1)], [[1.0; 3], [2.0; 3]]);
     assert_eq!(film.sum_sq, [[1.0; 3], [4.0; 3]]);
     let odd = film.odd.as_ref().expect("halves kept");
+    let odd_sums: Vec<[f64; 3]> = odd.sum.iter().map(|s| s.map(|c| c.to_f64())).collect();
     assert_eq!(
-        (odd.count.as_slice(), odd.sum.as_slice()),
+        (odd.count.as_slice(), odd_sums.as_slice()),
         (&[0, 1][..], &[[0.0; 3], [2.0; 3]][..])
     );
 }

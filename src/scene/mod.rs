@@ -2,6 +2,7 @@
 //! OBJ/MTL meshes, or a bare OBJ framed by a default camera.
 
 pub mod file;
+pub mod hash;
 pub mod mtl;
 pub mod obj;
 
@@ -31,6 +32,8 @@ pub struct Scene {
     pub name: String,
     /// Non-fatal problems found while loading, for the user.
     pub warnings: Vec<String>,
+    /// Every file the scene was read from, in reading order ([`hash::scene_hash`]).
+    pub sources: Vec<PathBuf>,
 }
 
 /// Where the camera is and what it sees.
@@ -86,9 +89,10 @@ fn load_toml(path: &Path) -> Result<Scene> {
     let spp = positive(file.render.spp, "render.spp", path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     let objs: Vec<PathBuf> = file.mesh.iter().map(|m| dir.join(&m.obj)).collect();
-    let mut input = load_meshes(&objs, &mut warnings)?;
+    let mut sources = vec![path.to_path_buf()];
+    let mut input = load_meshes(&objs, &mut warnings, &mut sources)?;
     if let Some(env) = &file.environment {
-        input.environment = Some(environment(env, dir, path)?);
+        input.environment = Some(environment(env, dir, path, &mut sources)?);
     }
     let view = match &file.camera {
         Some(c) => View {
@@ -108,11 +112,17 @@ fn load_toml(path: &Path) -> Result<Scene> {
         seed: file.render.seed,
         name: default_name(path),
         warnings,
+        sources,
     })
 }
 
 /// The environment a `[environment]` section describes.
-fn environment(section: &file::EnvironmentSection, dir: &Path, path: &Path) -> Result<Environment> {
+fn environment(
+    section: &file::EnvironmentSection,
+    dir: &Path,
+    path: &Path,
+    sources: &mut Vec<PathBuf>,
+) -> Result<Environment> {
     match (&section.radiance, &section.file) {
         (Some(r), None) => {
             let radiance = Vec3::from(*r);
@@ -127,6 +137,7 @@ fn environment(section: &file::EnvironmentSection, dir: &Path, path: &Path) -> R
         (None, Some(f)) => {
             let map_path = dir.join(f);
             let image = crate::image::Image::read_exr(&map_path)?;
+            sources.push(map_path.clone());
             let texels = image.pixels.iter().map(|p| Vec3::from(*p)).collect();
             let map = EnvironmentMap::new(image.width as usize, image.height as usize, texels)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", map_path.display()))?;
@@ -141,7 +152,8 @@ fn environment(section: &file::EnvironmentSection, dir: &Path, path: &Path) -> R
 
 fn load_bare_obj(path: &Path) -> Result<Scene> {
     let mut warnings = Vec::new();
-    let input = load_meshes(&[path.to_path_buf()], &mut warnings)?;
+    let mut sources = Vec::new();
+    let input = load_meshes(&[path.to_path_buf()], &mut warnings, &mut sources)?;
     let view = framing(&input);
     let side = file::DEFAULT_RESOLUTION as u32;
     Ok(Scene {
@@ -153,10 +165,15 @@ fn load_bare_obj(path: &Path) -> Result<Scene> {
         seed: 0,
         name: default_name(path),
         warnings,
+        sources,
     })
 }
 
-fn load_meshes(objs: &[PathBuf], warnings: &mut Vec<String>) -> Result<SceneInput> {
+fn load_meshes(
+    objs: &[PathBuf],
+    warnings: &mut Vec<String>,
+    sources: &mut Vec<PathBuf>,
+) -> Result<SceneInput> {
     let mut input = SceneInput::default();
     let mut degenerate = 0;
     for obj in objs {
@@ -168,6 +185,7 @@ fn load_meshes(objs: &[PathBuf], warnings: &mut Vec<String>) -> Result<SceneInpu
         input.textures.extend(mesh.textures);
         degenerate += mesh.degenerate;
         warnings.extend(mesh.warnings);
+        sources.extend(mesh.sources);
         input.triangles.extend(mesh.triangles);
         input.materials.extend(mesh.materials);
     }

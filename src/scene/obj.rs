@@ -27,6 +27,9 @@ pub struct ObjMesh {
     pub degenerate: usize,
     /// Problems that do not stop the render (a missing MTL, say).
     pub warnings: Vec<String>,
+    /// Every file the mesh was read from (the OBJ, its MTL, its textures), in reading
+    /// order: what the scene's hash covers.
+    pub sources: Vec<PathBuf>,
 }
 
 /// Loads `path`, numbering its materials from `material_offset` and its textures from
@@ -37,6 +40,7 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mtl_problem: RefCell<Option<String>> = RefCell::new(None);
     let mtl_missing: RefCell<Option<PathBuf>> = RefCell::new(None);
+    let mtl_read: RefCell<Option<PathBuf>> = RefCell::new(None);
     let options = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
@@ -50,6 +54,7 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
             *mtl_missing.borrow_mut() = Some(mtl_path);
             return Err(tobj::LoadError::OpenFileFailed);
         };
+        *mtl_read.borrow_mut() = Some(mtl_path.clone());
         if let Some(problem) = mtl::first_problem(&mtl_text) {
             *mtl_problem.borrow_mut() = Some(format!("{}: {problem}", mtl_path.display()));
             return Err(tobj::LoadError::MaterialParseError);
@@ -64,6 +69,8 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
         bail!("malformed MTL file {problem}");
     }
     let mut mesh = ObjMesh::default();
+    mesh.sources.push(path.to_path_buf());
+    mesh.sources.extend(mtl_read.into_inner());
     let loaded = match materials {
         Ok(m) => m,
         Err(_) => {
@@ -91,6 +98,7 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
         let texture_path = dir.join(name);
         match load_texture(&texture_path) {
             Ok(texture) => {
+                mesh.sources.push(texture_path);
                 material.texture = Some(texture_offset + mesh.textures.len() as u32);
                 mesh.textures.push(texture);
             }

@@ -15,21 +15,22 @@ pub fn accumulate(finished: &[Vec3], first_sample: u32, film: &mut FilmTile) -> 
             continue;
         }
         let p = slot % pixels;
-        let value = radiance.as_dvec3().to_array();
+        let value = radiance.to_array();
         for ((sum, sum_sq), v) in film.sum[p]
             .iter_mut()
             .zip(film.sum_sq[p].iter_mut())
             .zip(value)
         {
-            *sum += v;
-            *sum_sq += v * v;
+            sum.add_f32(v);
+            // Exact: an f32 squared has at most 48 significant bits.
+            *sum_sq += f64::from(v) * f64::from(v);
         }
         film.count[p] += 1;
         if let Some(odd) = &mut film.odd
             && (first_sample as usize + slot / pixels) % 2 == 1
         {
             for (sum, v) in odd.sum[p].iter_mut().zip(value) {
-                *sum += v;
+                sum.add_f32(v);
             }
             odd.count[p] += 1;
         }

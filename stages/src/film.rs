@@ -1,9 +1,15 @@
 //! The film's storage: per-pixel f64 sums of the samples, tile by tile.
 //!
-//! f64, because at a million samples per pixel an f32 sum stops growing (pbrt-v4 keeps
-//! `double rgbSum[3]` for the same reason). A tile owns its pixels, so the worker that
-//! renders a tile writes its sums without locks, and each pixel's samples are always added
-//! in increasing sample order: the sums' bits do not depend on threads or batch size.
+//! The radiance sums are exact ([`ExactSum`]): at a million samples per pixel an f32 sum
+//! stops growing and an f64 sum (pbrt-v4's `double rgbSum[3]`) depends on the order of
+//! its additions, so a render split into shards and merged would differ from one process
+//! in the last bits. An exact sum does not. The second moments, which only feed the
+//! variance estimate, are f64. A tile owns its pixels, so the worker that renders a tile
+//! writes its sums without locks, and each pixel's samples are always added in increasing
+//! sample order: the f64 second moments' bits do not depend on threads, batch size or on
+//! stopping and resuming either.
+
+use crate::exact_sum::ExactSum;
 
 /// A rectangle of the image, in pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,8 +43,8 @@ impl Tile {
 pub struct FilmTile {
     /// Which pixels.
     pub tile: Tile,
-    /// Σ radiance per pixel (RGB).
-    pub sum: Vec<[f64; 3]>,
+    /// Σ radiance per pixel (RGB), exact.
+    pub sum: Vec<[ExactSum; 3]>,
     /// Σ radiance² per pixel (RGB), for the per-pixel variance.
     pub sum_sq: Vec<[f64; 3]>,
     /// Samples accepted per pixel.
@@ -54,8 +60,8 @@ pub struct FilmTile {
 /// minus these.
 #[derive(Clone, Debug)]
 pub struct OddSums {
-    /// Σ radiance per pixel (RGB) over odd sample indices.
-    pub sum: Vec<[f64; 3]>,
+    /// Σ radiance per pixel (RGB) over odd sample indices, exact.
+    pub sum: Vec<[ExactSum; 3]>,
     /// Accepted odd samples per pixel.
     pub count: Vec<u32>,
 }
@@ -66,15 +72,20 @@ impl FilmTile {
         let n = tile.pixels();
         Self {
             tile,
-            sum: vec![[0.0; 3]; n],
+            sum: vec![[ExactSum::default(); 3]; n],
             sum_sq: vec![[0.0; 3]; n],
             count: vec![0; n],
             dropped: 0,
             odd: halves.then(|| OddSums {
-                sum: vec![[0.0; 3]; n],
+                sum: vec![[ExactSum::default(); 3]; n],
                 count: vec![0; n],
             }),
         }
+    }
+
+    /// Σ radiance of pixel `i`, each channel rounded once to f64.
+    pub fn sum_f64(&self, i: usize) -> [f64; 3] {
+        self.sum[i].map(|s| s.to_f64())
     }
 }
 

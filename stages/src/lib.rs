@@ -32,6 +32,7 @@ pub mod distribution;
 pub mod environment;
 pub mod escape;
 pub mod estimator;
+pub mod exact_sum;
 pub mod features;
 pub mod film;
 pub mod generate;

@@ -1,0 +1,88 @@
+//! Replacing a file so that a reader, or a crash, sees the old bytes or the new ones and
+//! never a mix: write a temporary file beside it, fsync it, rename it over the old one,
+//! fsync the folder.
+
+use anyhow::{Context, Result};
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Replaces `path` with `bytes` atomically. On any failure (a full disk, say) the old file
+/// is left as it was and the temporary file is removed.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomically_with(path, bytes, |file, bytes| file.write_all(bytes))
+}
+
+/// [`write_atomically`] with the writing of the bytes into the temporary file given, so
+/// that tests can make it fail part-way as a full disk would.
+pub fn write_atomically_with(
+    path: &Path,
+    bytes: &[u8],
+    write: impl FnOnce(&mut File, &[u8]) -> std::io::Result<()>,
+) -> Result<()> {
+    let temporary = temporary_path(path);
+    let result = (|| -> Result<()> {
+        let mut file = File::create(&temporary)
+            .with_context(|| format!("cannot create {}", temporary.display()))?;
+        write(&mut file, bytes).with_context(|| format!("cannot write {}", temporary.display()))?;
+        file.sync_all()
+            .with_context(|| format!("cannot flush {} to disk", temporary.display()))?;
+        drop(file);
+        std::fs::rename(&temporary, path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                temporary.display(),
+                path.display()
+            )
+        })?;
+        // The rename is durable only once the folder's entry is on disk.
+        if let Some(folder) = path.parent().filter(|p| !p.as_os_str().is_empty())
+            && let Ok(folder) = File::open(folder)
+        {
+            let _ = folder.sync_all();
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    result
+}
+
+/// `FILE.tmp-PID` beside `path`: in the same folder (a rename does not cross file systems)
+/// and per process (two renders given the same path do not share a temporary file).
+fn temporary_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(".tmp-{}", std::process::id()));
+    path.with_file_name(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replaces_the_file() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("a.bin");
+        std::fs::write(&path, b"old").expect("write");
+        write_atomically(&path, b"new bytes").expect("replaces");
+        assert_eq!(std::fs::read(&path).expect("read"), b"new bytes");
+        assert_eq!(std::fs::read_dir(dir.path()).expect("list").count(), 1);
+    }
+
+    #[test]
+    fn a_failed_write_keeps_the_old_file_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("a.bin");
+        std::fs::write(&path, b"old").expect("write");
+        let error = write_atomically_with(&path, b"new bytes", |file, bytes| {
+            file.write_all(&bytes[..3])?;
+            Err(std::io::Error::from_raw_os_error(28)) // ENOSPC
+        })
+        .expect_err("the write fails");
+        assert!(format!("{error:#}").contains("cannot write"), "{error:#}");
+        assert_eq!(std::fs::read(&path).expect("read"), b"old");
+        assert_eq!(std::fs::read_dir(dir.path()).expect("list").count(), 1);
+    }
+}

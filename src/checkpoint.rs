@@ -1,0 +1,172 @@
+//! Renders that survive being stopped: periodic atomic checkpoints of the film's whole
+//! state, resuming from one, and stopping cleanly when asked (SIGINT/SIGTERM).
+//!
+//! A checkpoint is the same EXR file as the output ([`FilmState`]), holding sample indices
+//! `A..k` of every pixel, where `A` is the render's first sample. Resuming renders `k..B` on
+//! top of it. The random numbers are keyed by sample index and the film's radiance sums are
+//! exact, and its f64 second moments are added in sample order in both cases, so the
+//! resumed film has the bits of an uninterrupted render of `A..B`.
+
+use crate::film_file::{FilmIdentity, FilmState, format_ranges};
+use crate::pipeline::{PassProgress, RenderOutput, film_for, render_samples};
+use crate::render::Prepared;
+use anyhow::{Context, Result, bail};
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Where and how often to checkpoint.
+#[derive(Clone, Debug)]
+pub struct CheckpointPlan {
+    /// The checkpoint file, if any.
+    pub path: Option<PathBuf>,
+    /// Time between checkpoints (one is also written at the end, and when stopped).
+    pub every: Duration,
+    /// Continue from `path` if it exists.
+    pub resume: bool,
+}
+
+/// What a checkpointed render did.
+pub struct CheckpointedRender {
+    /// The film and what rendering it cost (this process's part only).
+    pub output: RenderOutput,
+    /// The film's state: its sums and the sample range it holds.
+    pub state: FilmState,
+    /// The sample index resumed from, when a checkpoint was resumed.
+    pub resumed_from: Option<u32>,
+    /// True when `stop` ended the render before the last sample.
+    pub stopped: bool,
+    /// Checkpoints written.
+    pub checkpoints: u32,
+}
+
+/// Renders `prepared` (sample indices `first_sample .. first_sample + spp` of every pixel),
+/// resuming and checkpointing as `plan` says, and stopping at the end of the pass during
+/// which `stop` became true. `note` hears what happens (resumed from where, checkpoints).
+/// A checkpoint that cannot be written ends the render with an error; the last good one
+/// is left as it was.
+pub fn render_checkpointed(
+    prepared: &Prepared,
+    identity: &FilmIdentity,
+    plan: &CheckpointPlan,
+    stop: &AtomicBool,
+    mut on_pass: impl FnMut(PassProgress),
+    mut note: impl FnMut(&str),
+) -> Result<CheckpointedRender> {
+    let (world, settings) = (&prepared.world, &prepared.settings);
+    let target_start = settings.first_sample;
+    let target_end = target_start
+        .checked_add(settings.spp)
+        .context("the sample range ends beyond 2^32 - 1")?;
+    let mut film = film_for(world, settings, false);
+    let mut start = target_start;
+    let mut resumed_from = None;
+    if let Some(path) = plan.path.as_deref().filter(|_| plan.resume) {
+        if path.exists() {
+            let state = FilmState::read(path)?;
+            start = resumable_end(&state, identity, path, target_start..target_end)?;
+            state
+                .load_into(&mut film)
+                .with_context(|| format!("checkpoint {}", path.display()))?;
+            resumed_from = Some(start);
+            note(&format!(
+                "resuming from {}: it holds sample indices {}..{start}",
+                path.display(),
+                target_start
+            ));
+        } else {
+            note(&format!(
+                "no checkpoint at {} yet: starting from sample {target_start}",
+                path.display()
+            ));
+        }
+    }
+
+    let mut checkpoints = 0;
+    let mut write_error = None;
+    let mut last_checkpoint = Instant::now();
+    let run = render_samples(world, settings, &mut film, start..target_end, |p, film| {
+        on_pass(p);
+        if stop.load(Ordering::Relaxed) {
+            return ControlFlow::Break(());
+        }
+        if let Some(path) = &plan.path
+            && last_checkpoint.elapsed() >= plan.every
+            && p.next_sample < target_end
+        {
+            let state = FilmState::of_film(
+                film,
+                identity.clone(),
+                std::iter::once(target_start..p.next_sample).collect(),
+            );
+            if let Err(e) = write_checkpoint(&state, path) {
+                write_error = Some(e);
+                return ControlFlow::Break(());
+            }
+            checkpoints += 1;
+            last_checkpoint = Instant::now();
+        }
+        ControlFlow::Continue(())
+    })?;
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    let next = run.next_sample;
+    if next == target_start {
+        bail!("stopped before the first pass finished: nothing to write");
+    }
+    let state = FilmState::of_film(
+        &film,
+        identity.clone(),
+        std::iter::once(target_start..next).collect(),
+    );
+    if let Some(path) = &plan.path {
+        write_checkpoint(&state, path)?;
+        checkpoints += 1;
+    }
+    Ok(CheckpointedRender {
+        output: RenderOutput {
+            film,
+            profile: run.profile,
+            seconds: run.seconds,
+            paths: run.paths,
+        },
+        state,
+        resumed_from,
+        stopped: next < target_end,
+        checkpoints,
+    })
+}
+
+/// Checks that the checkpoint `state` (read from `path`) can be continued into the
+/// render of sample indices `target` with `identity`, and returns the sample index to
+/// continue from.
+fn resumable_end(
+    state: &FilmState,
+    identity: &FilmIdentity,
+    path: &Path,
+    target: std::ops::Range<u32>,
+) -> Result<u32> {
+    identity.check_same(&state.identity, &format!("checkpoint {}", path.display()))?;
+    match state.ranges.as_slice() {
+        [held] if held.start == target.start && held.end <= target.end => Ok(held.end),
+        _ => bail!(
+            "checkpoint {} holds sample indices {} but this render is {}..{}: it can only \
+             continue a render that starts where the checkpoint starts",
+            path.display(),
+            format_ranges(&state.ranges),
+            target.start,
+            target.end
+        ),
+    }
+}
+
+fn write_checkpoint(state: &FilmState, path: &Path) -> Result<()> {
+    state.write(path).with_context(|| {
+        format!(
+            "checkpoint {} not written (the last good one, if any, is kept)",
+            path.display()
+        )
+    })
+}

@@ -1,0 +1,421 @@
+//! The EXR file wavepath writes: an image for viewers and the film's whole state, so that the
+//! same file is the output, a checkpoint to resume from, and a shard to merge.
+//!
+//! One layer holds:
+//! - `R`, `G`, `B` (f32): each pixel's mean, what viewers show and `compare` reads;
+//! - `variance.R`, `.G`, `.B` (f32): the variance of that mean, s²/n from the second moments
+//!   (0 where a pixel has fewer than 2 samples);
+//! - `count` (u32): samples accepted per pixel (NaN or infinite samples are dropped);
+//! - `wavepath.sum.C.00` … `.09` (u32): the exact radiance sum of channel C, the ten 32-bit
+//!   words of an [`ExactSum`], least significant first;
+//! - `wavepath.sum2.C.lo`, `.hi` (u32): the bits of the f64 sum of squares of channel C.
+//!
+//! One text attribute of the header, `wavepath`, records how the samples were made, a
+//! `key=value` line each: `scene_hash` (of the scene's files), `estimator`, `sampler`,
+//! `seed`, `bvh`, `version` (these must match for films to be added), the `sample_ranges`
+//! held (`0..4096`, or `0..8,16..24` after a merge with gaps), `spp`, `dropped`,
+//! `git_revision`, and `checksum`, a SHA-256 of the state, so that a corrupted file is
+//! refused rather than resumed from. One attribute, not one per key, because the EXR
+//! writer orders the others by a hash map: with one, the same film gives the same bytes.
+//! For the same reason the scan lines are written in increasing order.
+
+use crate::atomic_file::write_atomically;
+use crate::film::Film;
+use crate::image::Image;
+use crate::scene::hash::hex;
+use anyhow::{Context, Result, anyhow, bail};
+use exr::prelude::{
+    AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Layer, LayerAttributes,
+    ReadChannels, ReadLayers, Text, WritableImage,
+};
+use sha2::{Digest, Sha256};
+use std::collections::HashMap;
+use std::io::Cursor;
+use std::ops::Range;
+use std::path::Path;
+use wavepath_stages::exact_sum::ExactSum;
+use wavepath_stages::film::{FilmTile, Tile};
+
+const CHANNELS: [&str; 3] = ["R", "G", "B"];
+const PREFIX: &str = "wavepath.";
+/// The header attribute holding the `key=value` lines.
+const HEADER_ATTRIBUTE: &str = "wavepath";
+
+/// What must be the same for two films' samples to be added together: the scene's files,
+/// everything that changes a sample's value, and wavepath's version.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FilmIdentity {
+    /// (attribute name without the `wavepath.` prefix, value), in a fixed order.
+    pub fields: Vec<(&'static str, String)>,
+}
+
+impl FilmIdentity {
+    /// The identity of a render of the scene with `scene_hash` under these settings.
+    pub fn new(
+        scene_hash: &str,
+        settings: &crate::pipeline::RenderSettings,
+        bvh: wavepath_stages::world::BvhKind,
+    ) -> Self {
+        Self {
+            fields: vec![
+                ("scene_hash", scene_hash.to_string()),
+                ("estimator", settings.estimator_label()),
+                ("sampler", settings.sampler.name().to_string()),
+                ("seed", settings.seed.to_string()),
+                ("bvh", format!("{bvh:?}").to_lowercase()),
+                ("version", env!("CARGO_PKG_VERSION").to_string()),
+            ],
+        }
+    }
+
+    /// Fails, naming the first field that differs, unless `other` is the same identity.
+    /// `what` and `other_name` say what the two films are, for the message.
+    pub fn check_same(&self, other: &FilmIdentity, what: &str) -> Result<()> {
+        for ((name, mine), (_, theirs)) in self.fields.iter().zip(&other.fields) {
+            if mine != theirs {
+                bail!(
+                    "{what} has {name} `{theirs}` but this render has `{mine}`: its samples \
+                     cannot be added to these"
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A film's whole state, per pixel in row-major order, with what made it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilmState {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Exact Σ radiance per pixel and channel.
+    pub sum: Vec<[ExactSum; 3]>,
+    /// Σ radiance² per pixel and channel (f64).
+    pub sum_sq: Vec<[f64; 3]>,
+    /// Accepted samples per pixel.
+    pub count: Vec<u32>,
+    /// NaN or infinite samples dropped, over the whole film.
+    pub dropped: u64,
+    /// How the samples were made.
+    pub identity: FilmIdentity,
+    /// The sample indices of every pixel the film holds: sorted, disjoint, non-empty.
+    pub ranges: Vec<Range<u32>>,
+    /// The git revision of the wavepath that wrote it (recorded, not checked).
+    pub git_revision: String,
+}
+
+impl FilmState {
+    /// The state of `film`, which holds sample indices `ranges` made as `identity` says.
+    pub fn of_film(film: &Film, identity: FilmIdentity, ranges: Vec<Range<u32>>) -> Self {
+        let n = film.width as usize * film.height as usize;
+        let mut state = Self {
+            width: film.width,
+            height: film.height,
+            sum: vec![[ExactSum::default(); 3]; n],
+            sum_sq: vec![[0.0; 3]; n],
+            count: vec![0; n],
+            dropped: film.dropped(),
+            identity,
+            ranges,
+            git_revision: env!("WAVEPATH_GIT_REVISION").to_string(),
+        };
+        for tile in &film.tiles {
+            for (i, p) in row_major(&tile.tile, film.width) {
+                state.sum[p] = tile.sum[i];
+                state.sum_sq[p] = tile.sum_sq[i];
+                state.count[p] = tile.count[i];
+            }
+        }
+        state
+    }
+
+    /// Puts the state's sums into `film` (whose tiles may have any size), replacing what it
+    /// held. The film must have the state's resolution.
+    pub fn load_into(&self, film: &mut Film) -> Result<()> {
+        if (film.width, film.height) != (self.width, self.height) {
+            bail!(
+                "the film is {}x{} but this render is {}x{}",
+                self.width,
+                self.height,
+                film.width,
+                film.height
+            );
+        }
+        let mut dropped_left = self.dropped;
+        for tile in &mut film.tiles {
+            *tile = FilmTile::new(tile.tile, tile.odd.is_some());
+            for (i, p) in row_major(&tile.tile, self.width) {
+                tile.sum[i] = self.sum[p];
+                tile.sum_sq[i] = self.sum_sq[p];
+                tile.count[i] = self.count[p];
+            }
+            // The count of dropped samples is kept for the whole film; any tile may hold it.
+            tile.dropped = std::mem::take(&mut dropped_left);
+        }
+        Ok(())
+    }
+
+    /// Samples per pixel the film holds (NaN or infinite ones included).
+    pub fn spp(&self) -> u64 {
+        self.ranges.iter().map(|r| u64::from(r.end - r.start)).sum()
+    }
+
+    /// Each pixel's mean (the exact sum rounded once to f64, divided by the count, rounded
+    /// to f32; 0 where a pixel has no sample).
+    pub fn mean(&self) -> Image {
+        let mut image = Image::black(self.width, self.height);
+        for (p, (sum, &count)) in self.sum.iter().zip(&self.count).enumerate() {
+            let n = f64::from(count.max(1));
+            image.pixels[p] = sum.map(|s| (s.to_f64() / n) as f32);
+        }
+        image
+    }
+
+    /// Each pixel's variance of the mean per channel, (Σx² − (Σx)²/n) / (n (n − 1)), or 0
+    /// for fewer than 2 samples.
+    pub fn variance_of_mean(&self) -> Image {
+        let mut image = Image::black(self.width, self.height);
+        for p in 0..self.count.len() {
+            let n = f64::from(self.count[p]);
+            if n < 2.0 {
+                continue;
+            }
+            image.pixels[p] = std::array::from_fn(|c| {
+                let sum = self.sum[p][c].to_f64();
+                let centred = (self.sum_sq[p][c] - sum * sum / n).max(0.0);
+                (centred / (n * (n - 1.0))) as f32
+            });
+        }
+        image
+    }
+
+    /// SHA-256 of the state (sizes, sums, counts, dropped, ranges, identity), in hex.
+    fn checksum(&self) -> String {
+        let mut h = Sha256::new();
+        h.update(self.width.to_le_bytes());
+        h.update(self.height.to_le_bytes());
+        for p in 0..self.count.len() {
+            for c in 0..3 {
+                for w in self.sum[p][c].to_words() {
+                    h.update(w.to_le_bytes());
+                }
+                h.update(self.sum_sq[p][c].to_bits().to_le_bytes());
+            }
+            h.update(self.count[p].to_le_bytes());
+        }
+        h.update(self.dropped.to_le_bytes());
+        h.update(format_ranges(&self.ranges).as_bytes());
+        for (name, value) in &self.identity.fields {
+            h.update(name.as_bytes());
+            h.update([0]);
+            h.update(value.as_bytes());
+            h.update([0]);
+        }
+        hex(&h.finalize())
+    }
+
+    /// The EXR file's bytes.
+    pub fn to_exr_bytes(&self) -> Result<Vec<u8>> {
+        let n = self.count.len();
+        let mean = self.mean();
+        let variance = self.variance_of_mean();
+        let mut channels = Vec::new();
+        for (c, name) in CHANNELS.iter().enumerate() {
+            channels.push(AnyChannel::new(
+                *name,
+                FlatSamples::F32(mean.pixels.iter().map(|p| p[c]).collect()),
+            ));
+            channels.push(AnyChannel::new(
+                format!("variance.{name}").as_str(),
+                FlatSamples::F32(variance.pixels.iter().map(|p| p[c]).collect()),
+            ));
+            for w in 0..ExactSum::WORDS {
+                let words = self.sum.iter().map(|s| s[c].to_words()[w]).collect();
+                channels.push(AnyChannel::new(
+                    format!("{PREFIX}sum.{name}.{w:02}").as_str(),
+                    FlatSamples::U32(words),
+                ));
+            }
+            for (half, shift) in [("lo", 0), ("hi", 32)] {
+                let words = self
+                    .sum_sq
+                    .iter()
+                    .map(|s| (s[c].to_bits() >> shift) as u32)
+                    .collect();
+                channels.push(AnyChannel::new(
+                    format!("{PREFIX}sum2.{name}.{half}").as_str(),
+                    FlatSamples::U32(words),
+                ));
+            }
+        }
+        channels.push(AnyChannel::new(
+            "count",
+            FlatSamples::U32(self.count.clone()),
+        ));
+        debug_assert!(channels.iter().all(|c| c.sample_data.len() == n));
+
+        let mut lines: Vec<(&str, String)> = self.identity.fields.clone();
+        lines.extend([
+            ("sample_ranges", format_ranges(&self.ranges)),
+            ("spp", self.spp().to_string()),
+            ("dropped", self.dropped.to_string()),
+            ("git_revision", self.git_revision.clone()),
+            ("checksum", self.checksum()),
+        ]);
+        let header: String = lines
+            .iter()
+            .map(|(name, value)| format!("{name}={value}\n"))
+            .collect();
+        let text = Text::new_or_none(header.as_str())
+            .ok_or_else(|| anyhow!("the header `{header}` is not plain ASCII text"))?;
+        let mut attributes = LayerAttributes::named("wavepath");
+        attributes
+            .other
+            .insert(Text::from(HEADER_ATTRIBUTE), AttributeValue::Text(text));
+
+        let layer = Layer::new(
+            (self.width as usize, self.height as usize),
+            attributes,
+            Encoding::SMALL_LOSSLESS,
+            AnyChannels::sort(channels.into()),
+        );
+        let mut bytes = Cursor::new(Vec::new());
+        exr::prelude::Image::from_layer(layer)
+            .write()
+            .to_buffered(&mut bytes)
+            .context("cannot encode the EXR image")?;
+        Ok(bytes.into_inner())
+    }
+
+    /// Writes the EXR file atomically (the old file stays whole if writing fails).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let bytes = self.to_exr_bytes()?;
+        write_atomically(path, &bytes)
+    }
+
+    /// Reads a file [`Self::write`] wrote, checking its checksum.
+    pub fn read(path: &Path) -> Result<Self> {
+        let bytes =
+            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        Self::from_exr_bytes(&bytes)
+            .with_context(|| format!("{} is not a wavepath film", path.display()))
+    }
+
+    /// Parses an EXR file's bytes ([`Self::read`] without the file).
+    pub fn from_exr_bytes(bytes: &[u8]) -> Result<Self> {
+        let image = exr::prelude::read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(Cursor::new(bytes))
+            .context("cannot decode the EXR image (truncated or corrupted?)")?;
+        let layer = image.layer_data;
+        let (width, height) = (layer.size.width(), layer.size.height());
+        let n = width * height;
+        let channels: HashMap<String, &FlatSamples> = layer
+            .channel_data
+            .list
+            .iter()
+            .map(|c| (c.name.to_string(), &c.sample_data))
+            .collect();
+        let u32s = |name: &str| -> Result<&Vec<u32>> {
+            match channels.get(name) {
+                Some(FlatSamples::U32(v)) if v.len() == n => Ok(v),
+                Some(_) => bail!("channel {name} is not {n} u32 samples"),
+                None => bail!("no channel {name}: not written by wavepath's render or merge"),
+            }
+        };
+        let header = match layer.attributes.other.get(&Text::from(HEADER_ATTRIBUTE)) {
+            Some(AttributeValue::Text(t)) => t.to_string(),
+            _ => bail!("no text attribute `{HEADER_ATTRIBUTE}`: not written by wavepath"),
+        };
+        let text = |name: &str| -> Result<String> {
+            header
+                .lines()
+                .find_map(|line| line.strip_prefix(name)?.strip_prefix('='))
+                .map(str::to_string)
+                .ok_or_else(|| anyhow!("the `{HEADER_ATTRIBUTE}` attribute has no {name}="))
+        };
+        let mut sum = vec![[ExactSum::default(); 3]; n];
+        let mut sum_sq = vec![[0.0f64; 3]; n];
+        for (c, name) in CHANNELS.iter().enumerate() {
+            let words: Vec<&Vec<u32>> = (0..ExactSum::WORDS)
+                .map(|w| u32s(&format!("{PREFIX}sum.{name}.{w:02}")))
+                .collect::<Result<_>>()?;
+            let lo = u32s(&format!("{PREFIX}sum2.{name}.lo"))?;
+            let hi = u32s(&format!("{PREFIX}sum2.{name}.hi"))?;
+            for p in 0..n {
+                sum[p][c] = ExactSum::from_words(std::array::from_fn(|w| words[w][p]));
+                sum_sq[p][c] = f64::from_bits(u64::from(lo[p]) | (u64::from(hi[p]) << 32));
+            }
+        }
+        let count = u32s("count")?.clone();
+        let template = FilmIdentity::new("", &Default::default(), Default::default());
+        let identity = FilmIdentity {
+            fields: template
+                .fields
+                .iter()
+                .map(|(name, _)| Ok((*name, text(name)?)))
+                .collect::<Result<_>>()?,
+        };
+        let state = Self {
+            width: u32::try_from(width).context("width")?,
+            height: u32::try_from(height).context("height")?,
+            sum,
+            sum_sq,
+            count,
+            dropped: text("dropped")?
+                .parse()
+                .context("attribute wavepath.dropped is not a count")?,
+            identity,
+            ranges: parse_ranges(&text("sample_ranges")?)?,
+            git_revision: text("git_revision")?,
+        };
+        let recorded = text("checksum")?;
+        if state.checksum() != recorded {
+            bail!("its checksum does not match its contents: the file is corrupted");
+        }
+        Ok(state)
+    }
+}
+
+/// Each pixel of `tile` as (its index in the tile, its index in the row-major image of
+/// width `width`).
+fn row_major(tile: &Tile, width: u32) -> impl Iterator<Item = (usize, usize)> + '_ {
+    (0..tile.pixels()).map(move |i| {
+        let (x, y) = tile.pixel(i);
+        (i, y as usize * width as usize + x as usize)
+    })
+}
+
+/// `0..8,16..24`.
+pub fn format_ranges(ranges: &[Range<u32>]) -> String {
+    ranges
+        .iter()
+        .map(|r| format!("{}..{}", r.start, r.end))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// The inverse of [`format_ranges`]: sorted, disjoint, non-empty ranges, or an error.
+pub fn parse_ranges(text: &str) -> Result<Vec<Range<u32>>> {
+    let mut ranges: Vec<Range<u32>> = Vec::new();
+    for part in text.split(',') {
+        let (a, b) = part
+            .split_once("..")
+            .ok_or_else(|| anyhow!("`{part}` is not a sample range A..B"))?;
+        let (a, b): (u32, u32) = (
+            a.parse().with_context(|| format!("`{part}`: bad start"))?,
+            b.parse().with_context(|| format!("`{part}`: bad end"))?,
+        );
+        if a >= b || ranges.last().is_some_and(|last| last.end > a) {
+            bail!("sample ranges `{text}` are not sorted, disjoint and non-empty");
+        }
+        ranges.push(a..b);
+    }
+    Ok(ranges)
+}
