@@ -30,6 +30,22 @@ pub struct Comparison {
     pub firefly_share: f64,
 }
 
+/// The relMSE that the per-pixel variance of the image's mean (`variance`, the layer
+/// wavepath writes) predicts against `reference`: the mean over pixels and channels of
+/// variance / (b² + 0.01). For an unbiased render it estimates the expected relMSE; the
+/// measured relMSE minus it estimates what bias adds.
+pub fn variance_relmse(variance: &Image, reference: &Image) -> Result<f64> {
+    variance.check_same_size(reference)?;
+    let mut sum = 0.0f64;
+    for (v, b) in variance.pixels.iter().zip(&reference.pixels) {
+        for c in 0..3 {
+            let b = f64::from(b[c]);
+            sum += f64::from(v[c]) / (b * b + REL_MSE_EPSILON);
+        }
+    }
+    Ok(sum / (3 * variance.pixels.len().max(1)) as f64)
+}
+
 /// The fraction of pixels, worst first, whose share of the error [`Comparison`] reports.
 pub const FIREFLY_FRACTION: f64 = 1e-3;
 

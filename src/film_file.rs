@@ -25,8 +25,8 @@ use crate::image::Image;
 use crate::scene::hash::hex;
 use anyhow::{Context, Result, anyhow, bail};
 use exr::prelude::{
-    AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Layer, LayerAttributes,
-    ReadChannels, ReadLayers, Text, WritableImage,
+    AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Layer, LayerAttributes, Text,
+    WritableImage,
 };
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
@@ -305,15 +305,8 @@ impl FilmState {
 
     /// Parses an EXR file's bytes ([`Self::read`] without the file).
     pub fn from_exr_bytes(bytes: &[u8]) -> Result<Self> {
-        let image = exr::prelude::read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(Cursor::new(bytes))
+        let layer = crate::image::decode_exr_layer(bytes)
             .context("cannot decode the EXR image (truncated or corrupted?)")?;
-        let layer = image.layer_data;
         let (width, height) = (layer.size.width(), layer.size.height());
         let n = width * height;
         let channels: HashMap<String, &FlatSamples> = layer

@@ -69,6 +69,33 @@ impl Image {
         Ok(image.layer_data.channel_data.pixels)
     }
 
+    /// Reads the channels `{layer}.R`, `{layer}.G`, `{layer}.B` of an OpenEXR file's first
+    /// layer (the `variance` layer wavepath writes, say), or `None` if it has none.
+    pub fn read_exr_layer(path: &Path, layer: &str) -> Result<Option<Self>> {
+        let bytes =
+            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let data = decode_exr_layer(&bytes)
+            .with_context(|| format!("cannot read EXR file {}", path.display()))?;
+        let channel = |c: &str| {
+            let name = format!("{layer}.{c}");
+            data.channel_data
+                .list
+                .iter()
+                .find(|ch| ch.name.to_string() == name)
+                .map(|ch| ch.sample_data.values_as_f32().collect::<Vec<f32>>())
+        };
+        let (Some(r), Some(g), Some(b)) = (channel("R"), channel("G"), channel("B")) else {
+            return Ok(None);
+        };
+        let (width, height) = (data.size.width() as u32, data.size.height() as u32);
+        let pixels = (0..r.len()).map(|i| [r[i], g[i], b[i]]).collect();
+        Ok(Some(Self {
+            width,
+            height,
+            pixels,
+        }))
+    }
+
     /// Writes an 8-bit sRGB PNG preview (values clamped to [0, 1], then sRGB-encoded).
     pub fn write_png(&self, path: &Path) -> Result<()> {
         let bytes: Vec<u8> = self
@@ -92,6 +119,21 @@ impl Image {
         }
         Ok(())
     }
+}
+
+/// The first valid layer of an OpenEXR file's bytes, with all its channels and attributes.
+pub fn decode_exr_layer(
+    bytes: &[u8],
+) -> exr::error::Result<exr::prelude::Layer<exr::prelude::AnyChannels<exr::prelude::FlatSamples>>> {
+    use exr::prelude::{ReadChannels, ReadLayers};
+    Ok(exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))?
+        .layer_data)
 }
 
 /// A linear value as an 8-bit sRGB code (IEC 61966-2-1 transfer function).

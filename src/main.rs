@@ -865,15 +865,30 @@ fn compare_command(args: CompareArgs) -> Result<()> {
     let b = Image::read_exr(&args.b)?;
     let all = compare(&a, &b)?;
     let lit = compare_where(&a, &b, is_lit_non_emitter)?;
+    let predicted = Image::read_exr_layer(&args.a, "variance")?
+        .map(|variance| wavepath::compare::variance_relmse(&variance, &b))
+        .transpose()?;
     if args.json {
         println!(
             "{}",
-            serde_json::json!({ "all": all, "lit_non_emitter": lit })
+            serde_json::json!({
+                "all": all,
+                "lit_non_emitter": lit,
+                "variance_relmse": predicted,
+            })
         );
         return Ok(());
     }
     print_comparison("all pixels", &all, &args.b);
     print_comparison("lit non-emitter pixels (reference <= 1)", &lit, &args.b);
+    if let Some(predicted) = predicted {
+        println!(
+            "{}'s variance layer predicts relMSE {predicted:.6e} ({:.1}% of the measured; \
+             for an unbiased render near 100%, the rest is bias or the reference's own error)",
+            args.a.display(),
+            100.0 * predicted / all.relmse.max(f64::MIN_POSITIVE)
+        );
+    }
     Ok(())
 }
 

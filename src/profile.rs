@@ -97,8 +97,11 @@ impl Stage {
             Stage::Occlude => ShadowQueue::ITEM_BYTES + 2 * V3,
             // Reads a path, writes it (survivor) or its radiance (ended).
             Stage::Compact => 2 * PathQueue::ITEM_BYTES,
-            // Reads a radiance, updates sums (2 × 3 f64) and a count.
-            Stage::Accumulate => V3 + 2 * 2 * 24 + 4,
+            // Reads a radiance, updates (reads and writes) the three exact sums, the three
+            // f64 sums of squares and the count.
+            Stage::Accumulate => {
+                V3 + 2 * (3 * std::mem::size_of::<wavepath_stages::exact_sum::ExactSum>() + 24 + 4)
+            }
             // One path's state, kept in registers; the radiance written at its end.
             Stage::PathLoop => V3,
         }

@@ -147,6 +147,7 @@ fn a_render_killed_at_any_moment_resumes_to_the_uninterrupted_bits() {
     child.kill().expect("SIGKILL");
     child.wait().expect("reaped");
     let killed_at = held_end(&FilmState::read(&ck).expect("the checkpoint is whole"));
+    eprintln!("SIGKILL landed after sample {killed_at} of 8192");
     assert!(
         killed_at > 0 && killed_at < 8192,
         "killed at sample {killed_at}: the render was not interrupted"
@@ -198,6 +199,7 @@ fn sigterm_stops_cleanly_with_an_image_and_a_checkpoint_that_resumes() {
     let image = FilmState::read(&out).expect("the image of what was rendered");
     let checkpoint = FilmState::read(&ck).expect("the checkpoint");
     let stopped_at = held_end(&checkpoint);
+    eprintln!("SIGTERM stopped the render at sample {stopped_at} of 8192");
     assert!(stopped_at < 8192, "the render was not stopped");
     assert_eq!(
         image, checkpoint,

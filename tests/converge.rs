@@ -4,6 +4,8 @@
 mod common;
 
 use common::{furnace_of, inside_camera, inward_icosphere, scene_path};
+use wavepath::film::Film;
+use wavepath::film_file::{FilmIdentity, FilmState};
 use wavepath::pipeline::{RenderSettings, film_for, render_samples};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::world::{BvhKind, World};
@@ -11,17 +13,17 @@ use wavepath_stages::world::{BvhKind, World};
 /// In a white furnace every pixel's expectation is known, so each pixel's true squared error
 /// e = (mean − μ)² and its half-difference estimate d = ((even − odd) / 2)² can be compared:
 /// both have expectation Var(mean), so the mean of e − d over independent pixels must be 0
-/// within 4 standard errors of that mean. (Seeds 3–8 gave z = −1.9, −0.7, −0.2, −0.4,
-/// −0.6, +0.9: no sign of a bias.)
-#[test]
-fn half_difference_is_an_unbiased_estimate_of_the_squared_error() {
+/// within 4 standard errors of that mean. (Seed 3, the current code: z = +1.22; seeds 3–8
+/// of an earlier version gave −1.9, −0.7, −0.2, −0.4, −0.6, +0.9: no sign of a bias.)
+/// An 8-spp, 48×48 render of a white furnace (ρ = 0.5, Le = 0.5) whose every pixel's
+/// expectation is 1, keeping the two halves: (film, settings, the exact radiance).
+fn furnace_film(seed: u64) -> (Film, RenderSettings, f64) {
     let (rho, le) = (0.5f32, 0.5f32);
-    let exact = f64::from(le / (1.0 - rho));
     let scene = furnace_of(inward_icosphere(4), rho, le);
     let world = World::build(&scene, inside_camera(48, 48), BvhKind::Wide).expect("world builds");
     let settings = RenderSettings {
         spp: 8,
-        seed: 3,
+        seed,
         threads: 2,
         estimator: EstimatorKind::Cosine,
         ..Default::default()
@@ -31,7 +33,24 @@ fn half_difference_is_an_unbiased_estimate_of_the_squared_error() {
         std::ops::ControlFlow::Continue(())
     })
     .expect("renders");
+    (film, settings, f64::from(le / (1.0 - rho)))
+}
 
+/// Fails unless the mean of `differences` (independent per-pixel values) is within 4 of
+/// its standard errors of 0.
+fn assert_mean_is_zero(differences: &[f64], what: &str) {
+    let count = differences.len() as f64;
+    let mean = differences.iter().sum::<f64>() / count;
+    let variance = differences.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (count - 1.0);
+    let se = (variance / count).sqrt();
+    eprintln!("{what}: mean {mean:.3e} ± {se:.3e} over {count} pixels");
+    assert!(se > 0.0);
+    assert!(mean.abs() < 4.0 * se, "{what}: z = {:.2}", mean / se);
+}
+
+#[test]
+fn half_difference_is_an_unbiased_estimate_of_the_squared_error() {
+    let (film, _, exact) = furnace_film(3);
     let mut differences = Vec::new();
     for tile in &film.tiles {
         let odd = tile.odd.as_ref().expect("the film keeps halves");
@@ -49,15 +68,32 @@ fn half_difference_is_an_unbiased_estimate_of_the_squared_error() {
             differences.push(true_error - estimate);
         }
     }
-    let count = differences.len() as f64;
-    let mean = differences.iter().sum::<f64>() / count;
-    let variance = differences.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (count - 1.0);
-    let se = (variance / count).sqrt();
-    eprintln!("mean(e - d) = {mean:.3e} ± {se:.3e} over {count} pixels");
-    assert!(se > 0.0);
-    assert!(mean.abs() < 4.0 * se, "z = {:.2}", mean / se);
+    assert_mean_is_zero(
+        &differences,
+        "true squared error - half-difference estimate",
+    );
     let estimate = film.half_difference().expect("halves present");
     assert!(estimate.rmse > 0.0 && estimate.relmse > 0.0);
+}
+
+/// The EXR's variance layer (s²/n from the second moments) has expectation Var(mean) too,
+/// so against the furnace's known value the same test holds for it (seed 4: z = +0.98).
+#[test]
+fn the_variance_layer_is_an_unbiased_estimate_of_the_squared_error() {
+    let (film, settings, exact) = furnace_film(4);
+    let state = FilmState::of_film(
+        &film,
+        FilmIdentity::new("furnace", &settings, BvhKind::Wide),
+        std::iter::once(0..8).collect(),
+    );
+    let (mean, variance) = (state.mean(), state.variance_of_mean());
+    let differences: Vec<f64> = mean
+        .pixels
+        .iter()
+        .zip(&variance.pixels)
+        .map(|(m, v)| (f64::from(m[0]) - exact).powi(2) - f64::from(v[0]))
+        .collect();
+    assert_mean_is_zero(&differences, "true squared error - variance layer");
 }
 
 #[test]
