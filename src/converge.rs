@@ -58,10 +58,14 @@ pub struct Row {
     /// The half-difference estimate of the relMSE, also when `error` is `reference` (to
     /// check the estimate against the true error).
     pub estimated_relmse: f64,
+    /// The relMSE the film's per-pixel variance of the mean predicts (what the EXR's
+    /// variance layer holds), against the reference if there is one, else against the
+    /// film's own mean ([`crate::film::Film::variance_relmse`]).
+    pub variance_relmse: f64,
 }
 
 /// The CSV header matching [`Row::csv`].
-pub const CSV_HEADER: &str = "estimator,sampler,error,seconds,compare_seconds,spp,paths,rays,rmse,relmse,efficiency,estimated_relmse";
+pub const CSV_HEADER: &str = "estimator,sampler,error,seconds,compare_seconds,spp,paths,rays,rmse,relmse,efficiency,estimated_relmse,variance_relmse";
 
 impl Row {
     /// The row as one CSV line (no newline).
@@ -71,7 +75,7 @@ impl Row {
             ErrorKind::HalfDifference => "half-difference",
         };
         format!(
-            "{},{},{kind},{:.6},{:.6},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e}",
+            "{},{},{kind},{:.6},{:.6},{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
             self.estimator,
             self.sampler,
             self.seconds,
@@ -82,7 +86,8 @@ impl Row {
             self.rmse,
             self.relmse,
             self.efficiency,
-            self.estimated_relmse
+            self.estimated_relmse,
+            self.variance_relmse
         )
     }
 }
@@ -128,6 +133,7 @@ pub fn converge(
         let start = Instant::now();
         // With one sample per pixel the odd half is empty: no estimate yet.
         let estimate = film.half_difference();
+        let variance_relmse = film.variance_relmse(reference)?;
         let (error, rmse, relmse) = match reference {
             Some(reference) => {
                 let c = compare(&film.mean(), reference)?;
@@ -153,6 +159,7 @@ pub fn converge(
             relmse,
             efficiency: 1.0 / (relmse * seconds),
             estimated_relmse: estimate.map_or(f64::NAN, |e| e.relmse),
+            variance_relmse,
         };
         on_row(&row);
         rows.push(row);

@@ -85,6 +85,54 @@ impl Film {
         })
     }
 
+    /// The relMSE that each pixel's variance of the mean ([`variance_of_mean`]) predicts:
+    /// the mean over pixels and channels of variance / (b² + 0.01), with b² the reference
+    /// pixel's square; without a reference, (even mean · odd mean) when the film keeps
+    /// halves (an unbiased estimate of μ², as in [`Film::half_difference`]), else the
+    /// film's own mean squared (which puts noise in the denominator and underestimates at
+    /// low spp). NaN while a pixel has fewer than 2 samples.
+    pub fn variance_relmse(&self, reference: Option<&Image>) -> anyhow::Result<f64> {
+        if let Some(r) = reference
+            && (r.width, r.height) != (self.width, self.height)
+        {
+            anyhow::bail!(
+                "the reference is {}x{} but the film is {}x{}",
+                r.width,
+                r.height,
+                self.width,
+                self.height
+            );
+        }
+        let (mut sum, mut n) = (0.0f64, 0usize);
+        for tile in &self.tiles {
+            for i in 0..tile.tile.pixels() {
+                let count = tile.count[i];
+                if count < 2 {
+                    return Ok(f64::NAN);
+                }
+                let (x, y) = tile.tile.pixel(i);
+                let s = tile.sum_f64(i);
+                for (c, &sum_c) in s.iter().enumerate() {
+                    let mean = sum_c / f64::from(count);
+                    let square = match (reference, &tile.odd) {
+                        (Some(r), _) => f64::from(r.get(x, y)[c]).powi(2),
+                        (None, Some(odd)) if odd.count[i] > 0 && odd.count[i] < count => {
+                            let odd_sum = odd.sum[i][c].to_f64();
+                            let odd_mean = odd_sum / f64::from(odd.count[i]);
+                            let even_mean = (sum_c - odd_sum) / f64::from(count - odd.count[i]);
+                            (even_mean * odd_mean).max(0.0)
+                        }
+                        _ => mean * mean,
+                    };
+                    sum += variance_of_mean(sum_c, tile.sum_sq[i][c], count)
+                        / (square + REL_MSE_EPSILON);
+                    n += 1;
+                }
+            }
+        }
+        Ok(sum / n.max(1) as f64)
+    }
+
     /// Samples dropped for being NaN or infinite.
     pub fn dropped(&self) -> u64 {
         self.tiles.iter().map(|t| t.dropped).sum()
@@ -109,6 +157,16 @@ impl Film {
         });
         image
     }
+}
+
+/// The variance of the mean of `count` samples whose sum is `sum` and sum of squares
+/// `sum_sq`: (Σx² − (Σx)²/n) / (n (n − 1)), or 0 for fewer than 2 samples.
+pub fn variance_of_mean(sum: f64, sum_sq: f64, count: u32) -> f64 {
+    let n = f64::from(count);
+    if count < 2 {
+        return 0.0;
+    }
+    (sum_sq - sum * sum / n).max(0.0) / (n * (n - 1.0))
 }
 
 /// An error estimated without a reference.

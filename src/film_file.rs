@@ -20,7 +20,7 @@
 //! For the same reason the scan lines are written in increasing order.
 
 use crate::atomic_file::write_atomically;
-use crate::film::Film;
+use crate::film::{Film, variance_of_mean};
 use crate::image::Image;
 use crate::scene::hash::hex;
 use anyhow::{Context, Result, anyhow, bail};
@@ -178,14 +178,8 @@ impl FilmState {
     pub fn variance_of_mean(&self) -> Image {
         let mut image = Image::black(self.width, self.height);
         for p in 0..self.count.len() {
-            let n = f64::from(self.count[p]);
-            if n < 2.0 {
-                continue;
-            }
             image.pixels[p] = std::array::from_fn(|c| {
-                let sum = self.sum[p][c].to_f64();
-                let centred = (self.sum_sq[p][c] - sum * sum / n).max(0.0);
-                (centred / (n * (n - 1.0))) as f32
+                variance_of_mean(self.sum[p][c].to_f64(), self.sum_sq[p][c], self.count[p]) as f32
             });
         }
         image
