@@ -139,15 +139,24 @@ fn a_render_killed_at_any_moment_resumes_to_the_uninterrupted_bits() {
     let (out, ck) = (dir.path().join("out.exr"), dir.path().join("ck.exr"));
     let ck_arg = ck.to_str().expect("utf-8");
     let args = checkpointed_args(&out, ck_arg, SPP);
-    // Checkpoints are written after every pass, so the kill lands in the middle of one
-    // more often than not: the rename makes that harmless.
-    let mut child = spawn(&args, dir.path());
-    wait_for(&ck, &mut child);
-    std::thread::sleep(Duration::from_millis(20));
-    child.kill().expect("SIGKILL");
-    child.wait().expect("reaped");
-    let killed_at = held_end(&FilmState::read(&ck).expect("the checkpoint is whole"));
-    eprintln!("SIGKILL landed after sample {killed_at} of 8192");
+    // Checkpoints are written after every pass, so a kill often lands in the middle of a
+    // write: the rename makes that harmless. Killed four times, at different moments of
+    // its life (0 ms: while it is still loading or reading the checkpoint), it goes on.
+    let mut killed_at = 0;
+    for delay_ms in [20, 0, 7, 50] {
+        let mut child = spawn(&args, dir.path());
+        wait_for(&ck, &mut child);
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        child.kill().expect("SIGKILL");
+        child.wait().expect("reaped");
+        let held = held_end(&FilmState::read(&ck).expect("the checkpoint is whole"));
+        eprintln!("SIGKILL after {delay_ms} ms: the checkpoint holds samples 0..{held}");
+        assert!(
+            held >= killed_at,
+            "a checkpoint went back from {killed_at} to {held}"
+        );
+        killed_at = held;
+    }
     assert!(
         killed_at > 0 && killed_at < 8192,
         "killed at sample {killed_at}: the render was not interrupted"
