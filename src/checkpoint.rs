@@ -8,7 +8,7 @@
 //! resumed film has the bits of an uninterrupted render of `A..B`.
 
 use crate::film_file::{FilmIdentity, FilmState, format_ranges};
-use crate::pipeline::{PassProgress, RenderOutput, film_for, render_samples};
+use crate::pipeline::{PassProgress, SampleRun, film_for, render_samples};
 use crate::render::Prepared;
 use anyhow::{Context, Result, bail};
 use std::ops::ControlFlow;
@@ -29,8 +29,9 @@ pub struct CheckpointPlan {
 
 /// What a checkpointed render did.
 pub struct CheckpointedRender {
-    /// The film and what rendering it cost (this process's part only).
-    pub output: RenderOutput,
+    /// What rendering cost (this process's part only). The film itself is not kept beside
+    /// `state`, which holds the same sums: at 1920×1080 each is 300 MB.
+    pub cost: SampleRun,
     /// The film's state: its sums and the sample range it holds.
     pub state: FilmState,
     /// The sample index resumed from, when a checkpoint was resumed.
@@ -121,17 +122,13 @@ pub fn render_checkpointed(
         identity.clone(),
         std::iter::once(target_start..next).collect(),
     );
+    drop(film);
     if let Some(path) = &plan.path {
         write_checkpoint(&state, path)?;
         checkpoints += 1;
     }
     Ok(CheckpointedRender {
-        output: RenderOutput {
-            film,
-            profile: run.profile,
-            seconds: run.seconds,
-            paths: run.paths,
-        },
+        cost: run,
         state,
         resumed_from,
         stopped: next < target_end,

@@ -127,7 +127,7 @@ pub fn converge(
             std::ops::ControlFlow::Continue(())
         })?;
         seconds += run.seconds;
-        rays += run.profile.closest_rays + run.profile.shadow_rays;
+        rays += run.profile.rays();
         spp = next;
 
         let start = Instant::now();

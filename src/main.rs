@@ -607,7 +607,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         |note| bar.suspend(|| eprintln!("{note}")),
     )?;
     bar.finish_and_clear();
-    let output = &run.output;
+    let output = &run.cost;
 
     let image = run.state.mean();
     run.state.write(&out)?;
@@ -655,13 +655,13 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         "load_seconds": prepared.load_seconds,
         "bvh_build_seconds": prepared.world.build_time.as_secs_f64(),
         "paths": output.paths,
-        "rays": output.rays(),
+        "rays": output.profile.rays(),
         "paths_per_second": output.paths as f64 / output.seconds,
-        "rays_per_second": output.rays() as f64 / output.seconds,
+        "rays_per_second": output.profile.rays() as f64 / output.seconds,
         "missed_rays": output.profile.missed_rays,
         "texture_lookups": output.profile.texture_lookups,
         "dielectric_events": output.profile.dielectric_events,
-        "nan_or_inf_dropped": output.film.dropped(),
+        "nan_or_inf_dropped": run.state.dropped,
         "path_state_bytes": wavepath_stages::queue::PathQueue::ITEM_BYTES,
         "queue_bytes_per_path": wavepath::pipeline::queue_bytes_per_path(
             prepared.world.environment.is_some()
@@ -698,7 +698,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         settings.estimator_label(),
         output.seconds,
         output.paths as f64 / output.seconds * 1e-6,
-        output.rays() as f64 / output.seconds * 1e-6,
+        output.profile.rays() as f64 / output.seconds * 1e-6,
         out.display(),
         png.display()
     );

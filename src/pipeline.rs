@@ -246,7 +246,7 @@ pub struct RenderOutput {
 impl RenderOutput {
     /// Rays traced: closest-hit plus shadow rays.
     pub fn rays(&self) -> u64 {
-        self.profile.closest_rays + self.profile.shadow_rays
+        self.profile.rays()
     }
 }
 

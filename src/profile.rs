@@ -151,6 +151,11 @@ impl Profile {
         s.nanos += start.elapsed().as_nanos() as u64;
     }
 
+    /// Rays traced: closest-hit plus shadow rays.
+    pub fn rays(&self) -> u64 {
+        self.closest_rays + self.shadow_rays
+    }
+
     /// Adds `other` into `self`.
     pub fn merge(&mut self, other: &Profile) {
         for (a, b) in self.stages.iter_mut().zip(other.stages.iter()) {
