@@ -125,6 +125,9 @@ fn merge_refuses_overlaps_gaps_and_parts_of_other_settings() {
     let mut other_size = render_args(scene, "size.exr", "8..16");
     other_size[3] = "16";
     assert_ok(&wavepath(&other_size, dir.path()), "other size");
+    let glossy = scene_path("cornell-box-glossy/scene.toml");
+    let other_scene = render_args(glossy.to_str().expect("utf-8"), "scene.exr", "8..16");
+    assert_ok(&wavepath(&other_scene, dir.path()), "other scene");
     std::fs::write(dir.path().join("plain.exr"), b"not an EXR").expect("writes");
 
     for (parts, expected) in [
@@ -134,6 +137,7 @@ fn merge_refuses_overlaps_gaps_and_parts_of_other_settings() {
             "no part holds sample indices 8..16",
         ),
         (&["a.exr", "seed.exr"][..], "seed"),
+        (&["a.exr", "scene.exr"][..], "scene_hash"),
         (&["a.exr", "size.exr"][..], "16x20"),
         (&["a.exr", "plain.exr"][..], "plain.exr"),
         (&["a.exr", "missing.exr"][..], "missing.exr"),
