@@ -58,6 +58,10 @@ impl Image {
 
     /// Reads the first RGB(A) layer of an OpenEXR file.
     pub fn read_exr(path: &Path) -> Result<Self> {
+        let bytes =
+            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        check_decoded_size(&bytes)
+            .with_context(|| format!("cannot read EXR file {}", path.display()))?;
         let image = exr::prelude::read_first_rgba_layer_from_file(
             path,
             |resolution, _| Image::black(resolution.width() as u32, resolution.height() as u32),
@@ -121,11 +125,43 @@ impl Image {
     }
 }
 
+/// The most bytes one byte of an EXR file can decompress to: deflate (ZIP) tops out at about
+/// 1032 : 1, and the other lossless codecs below that.
+const MAX_EXPANSION: u128 = 1100;
+
+/// Fails if the header of the EXR file `bytes` declares more pixel data than a file of that
+/// length can hold. The decoder allocates what the header declares before reading any
+/// pixel, so without this a corrupted or hostile 400-byte header asking for 10^11 bytes
+/// aborts the process (found by fuzz/film_exr).
+pub fn check_decoded_size(bytes: &[u8]) -> Result<()> {
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+        .context("cannot decode the EXR header")?;
+    let declared: u128 = meta
+        .headers
+        .iter()
+        .map(|h| {
+            h.layer_size.width() as u128
+                * h.layer_size.height() as u128
+                * h.channels.bytes_per_pixel as u128
+        })
+        .sum();
+    let limit = MAX_EXPANSION * bytes.len() as u128 + 65_536;
+    if declared > limit {
+        bail!(
+            "its header declares {declared} bytes of pixels, more than a file of {} bytes can \
+             hold (truncated or corrupted?)",
+            bytes.len()
+        );
+    }
+    Ok(())
+}
+
 /// The first valid layer of an OpenEXR file's bytes, with all its channels and attributes.
 pub fn decode_exr_layer(
     bytes: &[u8],
-) -> exr::error::Result<exr::prelude::Layer<exr::prelude::AnyChannels<exr::prelude::FlatSamples>>> {
+) -> Result<exr::prelude::Layer<exr::prelude::AnyChannels<exr::prelude::FlatSamples>>> {
     use exr::prelude::{ReadChannels, ReadLayers};
+    check_decoded_size(bytes)?;
     Ok(exr::prelude::read()
         .no_deep_data()
         .largest_resolution_level()
