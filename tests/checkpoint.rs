@@ -232,10 +232,12 @@ fn sigterm_stops_cleanly_with_an_image_and_a_checkpoint_that_resumes() {
 }
 
 fn sigterm(child: &Child) {
-    let status = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+    // The shell's builtin `kill`, so that no procps binary is needed.
+    let status = Command::new("sh")
+        .arg("-c")
+        .arg(format!("kill -TERM {}", child.id()))
         .status()
-        .expect("kill runs");
+        .expect("sh runs");
     assert!(status.success());
 }
 
