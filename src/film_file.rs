@@ -166,21 +166,28 @@ impl FilmState {
     /// to f32; 0 where a pixel has no sample).
     pub fn mean(&self) -> Image {
         let mut image = Image::black(self.width, self.height);
-        for (p, (sum, &count)) in self.sum.iter().zip(&self.count).enumerate() {
-            let n = f64::from(count.max(1));
-            image.pixels[p] = sum.map(|s| (s.to_f64() / n) as f32);
+        for (p, pixel) in image.pixels.iter_mut().enumerate() {
+            *pixel = std::array::from_fn(|c| self.pixel_mean(p, c));
         }
         image
+    }
+
+    /// Pixel `p`'s mean in channel `c` ([`Self::mean`]).
+    fn pixel_mean(&self, p: usize, c: usize) -> f32 {
+        (self.sum[p][c].to_f64() / f64::from(self.count[p].max(1))) as f32
+    }
+
+    /// Pixel `p`'s variance of the mean in channel `c` ([`Self::variance_of_mean`]).
+    fn pixel_variance(&self, p: usize, c: usize) -> f32 {
+        variance_of_mean(self.sum[p][c].to_f64(), self.sum_sq[p][c], self.count[p]) as f32
     }
 
     /// Each pixel's variance of the mean per channel, (Σx² − (Σx)²/n) / (n (n − 1)), or 0
     /// for fewer than 2 samples.
     pub fn variance_of_mean(&self) -> Image {
         let mut image = Image::black(self.width, self.height);
-        for p in 0..self.count.len() {
-            image.pixels[p] = std::array::from_fn(|c| {
-                variance_of_mean(self.sum[p][c].to_f64(), self.sum_sq[p][c], self.count[p]) as f32
-            });
+        for (p, pixel) in image.pixels.iter_mut().enumerate() {
+            *pixel = std::array::from_fn(|c| self.pixel_variance(p, c));
         }
         image
     }
@@ -213,17 +220,17 @@ impl FilmState {
     /// The EXR file's bytes.
     pub fn to_exr_bytes(&self) -> Result<Vec<u8>> {
         let n = self.count.len();
-        let mean = self.mean();
-        let variance = self.variance_of_mean();
+        // Channel by channel from the sums, rather than through whole mean and variance
+        // images: at 1920×1080 those would hold 100 MB more while the file is encoded.
         let mut channels = Vec::new();
         for (c, name) in CHANNELS.iter().enumerate() {
             channels.push(AnyChannel::new(
                 *name,
-                FlatSamples::F32(mean.pixels.iter().map(|p| p[c]).collect()),
+                FlatSamples::F32((0..n).map(|p| self.pixel_mean(p, c)).collect()),
             ));
             channels.push(AnyChannel::new(
                 format!("variance.{name}").as_str(),
-                FlatSamples::F32(variance.pixels.iter().map(|p| p[c]).collect()),
+                FlatSamples::F32((0..n).map(|p| self.pixel_variance(p, c)).collect()),
             ));
             for w in 0..ExactSum::WORDS {
                 let words = self.sum.iter().map(|s| s[c].to_words()[w]).collect();
