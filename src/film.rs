@@ -3,7 +3,7 @@
 use crate::compare::REL_MSE_EPSILON;
 use crate::image::Image;
 use serde::Serialize;
-use wavepath_stages::film::{FilmTile, tiles};
+use wavepath_stages::film::{FilmTile, OddSums, tiles};
 
 /// Per-pixel sums of a render, held as the tiles the workers own.
 #[derive(Clone, Debug)]
@@ -57,16 +57,8 @@ impl Film {
         for tile in &self.tiles {
             let odd = tile.odd.as_ref()?;
             for i in 0..tile.tile.pixels() {
-                let (count_odd, count) = (odd.count[i], tile.count[i]);
-                if count_odd == 0 || count_odd == count {
-                    return None;
-                }
-                let (n_odd, n_even) = (f64::from(count_odd), f64::from(count - count_odd));
                 for c in 0..3 {
-                    let mut even_sum = tile.sum[i][c];
-                    even_sum.sub(&odd.sum[i][c]);
-                    let odd_mean = odd.sum[i][c].to_f64() / n_odd;
-                    let even_mean = even_sum.to_f64() / n_even;
+                    let (even_mean, odd_mean) = half_means(tile, odd, i, c)?;
                     let variance = 0.25 * (even_mean - odd_mean).powi(2);
                     squared += variance;
                     // even · odd estimates μ² without bias (the halves are independent);
@@ -114,15 +106,14 @@ impl Film {
                 let s = tile.sum_f64(i);
                 for (c, &sum_c) in s.iter().enumerate() {
                     let mean = sum_c / f64::from(count);
-                    let square = match (reference, &tile.odd) {
+                    let halves = tile
+                        .odd
+                        .as_ref()
+                        .and_then(|odd| half_means(tile, odd, i, c));
+                    let square = match (reference, halves) {
                         (Some(r), _) => f64::from(r.get(x, y)[c]).powi(2),
-                        (None, Some(odd)) if odd.count[i] > 0 && odd.count[i] < count => {
-                            let odd_sum = odd.sum[i][c].to_f64();
-                            let odd_mean = odd_sum / f64::from(odd.count[i]);
-                            let even_mean = (sum_c - odd_sum) / f64::from(count - odd.count[i]);
-                            (even_mean * odd_mean).max(0.0)
-                        }
-                        _ => mean * mean,
+                        (None, Some((even_mean, odd_mean))) => (even_mean * odd_mean).max(0.0),
+                        (None, None) => mean * mean,
                     };
                     sum += variance_of_mean(sum_c, tile.sum_sq[i][c], count)
                         / (square + REL_MSE_EPSILON);
@@ -157,6 +148,21 @@ impl Film {
         });
         image
     }
+}
+
+/// Pixel `i`'s means over its even and its odd sample indices in channel `c`, or `None` if
+/// either half is empty. The even half's sum is the exact total minus the odd sums.
+fn half_means(tile: &FilmTile, odd: &OddSums, i: usize, c: usize) -> Option<(f64, f64)> {
+    let (count_odd, count) = (odd.count[i], tile.count[i]);
+    if count_odd == 0 || count_odd == count {
+        return None;
+    }
+    let mut even_sum = tile.sum[i][c];
+    even_sum.sub(&odd.sum[i][c]);
+    Some((
+        even_sum.to_f64() / f64::from(count - count_odd),
+        odd.sum[i][c].to_f64() / f64::from(count_odd),
+    ))
 }
 
 /// The variance of the mean of `count` samples whose sum is `sum` and sum of squares

@@ -62,14 +62,21 @@ impl Image {
             std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
         check_decoded_size(&bytes)
             .with_context(|| format!("cannot read EXR file {}", path.display()))?;
-        let image = exr::prelude::read_first_rgba_layer_from_file(
-            path,
-            |resolution, _| Image::black(resolution.width() as u32, resolution.height() as u32),
-            |image: &mut Image, position, (r, g, b, _a): (f32, f32, f32, f32)| {
-                image.set(position.x() as u32, position.y() as u32, [r, g, b]);
-            },
-        )
-        .with_context(|| format!("cannot read EXR file {}", path.display()))?;
+        use exr::prelude::{ReadChannels, ReadLayers};
+        // Decoded from the bytes already read for the size check, not read again.
+        let image = exr::prelude::read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .rgba_channels(
+                |resolution, _| Image::black(resolution.width() as u32, resolution.height() as u32),
+                |image: &mut Image, position, (r, g, b, _a): (f32, f32, f32, f32)| {
+                    image.set(position.x() as u32, position.y() as u32, [r, g, b]);
+                },
+            )
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(std::io::Cursor::new(bytes))
+            .with_context(|| format!("cannot read EXR file {}", path.display()))?;
         Ok(image.layer_data.channel_data.pixels)
     }
 
