@@ -34,7 +34,7 @@ fn measure(
     let mut runs = Vec::new();
     let mut builds = Vec::new();
     for _ in 0..REPEATS {
-        let world = World::build(input, scene.camera(width, width)?, BvhKind::Wide)
+        let world = World::build(input, scene.camera(width, width)?, BvhKind::Bvh8)
             .context("the world builds")?;
         builds.push(world.build_time.as_secs_f64());
         let out = render(&world, settings, |_| {})?;

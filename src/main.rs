@@ -79,7 +79,7 @@ struct RaysArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// BVH layout.
-    #[arg(long, value_enum, default_value_t = BvhArg::Wide)]
+    #[arg(long, value_enum, default_value_t = BvhArg::Bvh8)]
     bvh: BvhArg,
     /// Also write the triangles and ray sets as little-endian f32 files into this folder.
     #[arg(long, value_name = "DIR")]
@@ -200,7 +200,7 @@ struct RenderArgs {
     #[arg(long)]
     batch: Option<usize>,
     /// BVH layout traversed by intersect and occlude.
-    #[arg(long, value_enum, default_value_t = BvhArg::Wide)]
+    #[arg(long, value_enum, default_value_t = BvhArg::Bvh8)]
     bvh: BvhArg,
     /// How paths flow: `wavefront` (batches through bulk stage kernels) or `megakernel`
     /// (each path from camera to end before the next, for A/B: same random numbers, same
@@ -391,8 +391,11 @@ enum PipelineArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum BvhArg {
-    /// obvhs's compressed 8-wide BVH.
-    Wide,
+    /// wavepath's own 8-wide BVH: 8-lane node tests, leaves of 8 triangles tested at once.
+    Bvh8,
+    /// obvhs's compressed 8-wide BVH, one triangle test at a time.
+    #[value(alias = "wide")]
+    Cwbvh,
     /// obvhs's binary BVH.
     Binary,
 }
@@ -400,7 +403,8 @@ enum BvhArg {
 impl BvhArg {
     fn name(self) -> &'static str {
         match self {
-            BvhArg::Wide => "wide",
+            BvhArg::Bvh8 => "bvh8",
+            BvhArg::Cwbvh => "cwbvh",
             BvhArg::Binary => "binary",
         }
     }
@@ -503,7 +507,8 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
 
 fn bvh_kind(arg: BvhArg) -> BvhKind {
     match arg {
-        BvhArg::Wide => BvhKind::Wide,
+        BvhArg::Bvh8 => BvhKind::Bvh8,
+        BvhArg::Cwbvh => BvhKind::Cwbvh,
         BvhArg::Binary => BvhKind::Binary,
     }
 }

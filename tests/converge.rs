@@ -20,7 +20,7 @@ use wavepath_stages::world::{BvhKind, World};
 fn furnace_film(seed: u64) -> (Film, RenderSettings, f64) {
     let (rho, le) = (0.5f32, 0.5f32);
     let scene = furnace_of(inward_icosphere(4), rho, le);
-    let world = World::build(&scene, inside_camera(48, 48), BvhKind::Wide).expect("world builds");
+    let world = World::build(&scene, inside_camera(48, 48), BvhKind::Bvh8).expect("world builds");
     let settings = RenderSettings {
         spp: 8,
         seed,
@@ -83,7 +83,7 @@ fn the_variance_layer_is_an_unbiased_estimate_of_the_squared_error() {
     let (film, settings, exact) = furnace_film(4);
     let state = FilmState::of_film(
         &film,
-        FilmIdentity::new("furnace", &settings, BvhKind::Wide),
+        FilmIdentity::new("furnace", &settings, BvhKind::Bvh8),
         std::iter::once(0..8).collect(),
     );
     let (mean, variance) = (state.mean(), state.variance_of_mean());

@@ -49,7 +49,7 @@ fn smooth_shading_with_face_normals_agrees_with_flat_shading() {
     for t in &mut input.triangles {
         t.normals = Some([geometric_normal(t.positions); 3]);
     }
-    let smooth_world = World::build(&input, flat.world.camera, BvhKind::Wide).expect("builds");
+    let smooth_world = World::build(&input, flat.world.camera, BvhKind::Bvh8).expect("builds");
     assert!(
         smooth_world.shading_normals.is_some(),
         "the smooth kernel is the one under test"

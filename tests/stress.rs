@@ -256,7 +256,7 @@ fn cornell_box_is_invariant_to_scale_and_offset() {
             32,
         )
         .expect("camera");
-        let world = World::build(&input, camera, BvhKind::Wide).expect("world");
+        let world = World::build(&input, camera, BvhKind::Bvh8).expect("world");
         let settings = RenderSettings {
             seed,
             ..prepared.settings
@@ -377,7 +377,7 @@ fn degenerate_geometry_gives_no_nan_and_no_crash() {
     ]);
     let camera = Camera::look_at(v(0.3, -1.0, 0.5), v(0.0, 0.0, -1.0), Vec3::Y, 60.0, 24, 24)
         .expect("camera");
-    let world = World::build(&input, camera, BvhKind::Wide).expect("world");
+    let world = World::build(&input, camera, BvhKind::Bvh8).expect("world");
     for estimator in EstimatorKind::ALL {
         for pipeline in [PipelineKind::Wavefront, PipelineKind::Megakernel] {
             let branching = estimator == EstimatorKind::Branching;

@@ -26,7 +26,7 @@ fn rays_aimed_at_shared_edges_and_vertices_never_leave_a_closed_mesh() {
         textures: Vec::new(),
     };
     let mut results = Vec::new();
-    for kind in [BvhKind::Wide, BvhKind::Binary] {
+    for kind in [BvhKind::Bvh8, BvhKind::Cwbvh, BvhKind::Binary] {
         let world = World::build(&scene, inside_camera(4, 4), kind).expect("world builds");
         let (mut rays, mut escaped) = (0u64, 0u64);
         // Origins spread through the inside (radius < 0.9), each aimed at a target exactly.

@@ -222,16 +222,15 @@ pub fn default_name(path: &Path) -> String {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "render".into());
-    if stem == "scene" {
-        if let Some(folder) = path
+    if stem == "scene"
+        && let Some(folder) = path
             .canonicalize()
             .ok()
             .as_deref()
             .and_then(Path::parent)
             .and_then(Path::file_name)
-        {
-            return folder.to_string_lossy().into_owned();
-        }
+    {
+        return folder.to_string_lossy().into_owned();
     }
     stem
 }

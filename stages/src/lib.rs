@@ -26,6 +26,7 @@
 pub mod accumulate;
 pub mod branch;
 pub mod bsdf;
+pub mod bvh8;
 pub mod camera;
 pub mod compact;
 pub mod distribution;
@@ -47,6 +48,7 @@ pub mod rng;
 pub mod shade;
 pub mod surface;
 pub mod texture;
+pub mod triangle_packet;
 pub mod warp;
 pub mod watertight;
 pub mod world;

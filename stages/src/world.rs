@@ -2,6 +2,7 @@
 //! materials, emitters and the camera.
 
 use crate::bsdf::Bsdf;
+use crate::bvh8::Bvh8;
 use crate::camera::Camera;
 use crate::environment::Environment;
 use crate::lights::{LightTriangle, Lights, triangle_area};
@@ -74,22 +75,28 @@ pub struct SceneInput {
     pub textures: Vec<Texture>,
 }
 
-/// Which of obvhs's BVH layouts the intersect and occlude stages traverse.
+/// Which BVH layout the intersect and occlude stages traverse.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum BvhKind {
-    /// Compressed 8-wide BVH (Ylitie et al. 2017), traversed with SIMD node tests.
+    /// wavepath's own 8-wide BVH with 8-lane node tests and 8-triangle packet leaves
+    /// ([`crate::bvh8`]).
     #[default]
-    Wide,
-    /// Binary BVH.
+    Bvh8,
+    /// obvhs's compressed 8-wide BVH (Ylitie et al. 2017), traversed with SIMD node tests and
+    /// one triangle test at a time.
+    Cwbvh,
+    /// obvhs's binary BVH.
     Binary,
 }
 
-/// The acceleration structure, in one of obvhs's layouts.
+/// The acceleration structure, in one of the layouts of [`BvhKind`].
 #[derive(Clone)]
 pub enum Accel {
-    /// 8-wide compressed BVH.
-    Wide(CwBvh),
-    /// Binary BVH.
+    /// wavepath's 8-wide BVH.
+    Bvh8(Bvh8),
+    /// obvhs's 8-wide compressed BVH.
+    Cwbvh(CwBvh),
+    /// obvhs's binary BVH.
     Binary(Bvh2),
 }
 
@@ -206,10 +213,15 @@ impl World {
         let mut core = Duration::ZERO;
         let params = BvhBuildParams::medium_build();
         let (accel, order) = match kind {
-            BvhKind::Wide => {
+            BvhKind::Bvh8 => {
+                let binary = build_bvh2(&padded, params, &mut core);
+                let (bvh, order) = Bvh8::from_bvh2(&binary, &tris);
+                (Accel::Bvh8(bvh), order)
+            }
+            BvhKind::Cwbvh => {
                 let bvh = build_cwbvh(&padded, params, &mut core);
                 let order = bvh.primitive_indices.clone();
-                (Accel::Wide(bvh), order)
+                (Accel::Cwbvh(bvh), order)
             }
             BvhKind::Binary => {
                 let bvh = build_bvh2(&padded, params, &mut core);
@@ -285,13 +297,19 @@ impl World {
     /// ([`crate::watertight`]), so no ray slips between two of them.
     #[inline(always)]
     pub fn closest_hit(&self, origin: Vec3, direction: Vec3) -> (f32, u32) {
+        if let Accel::Bvh8(bvh) = &self.accel {
+            return bvh
+                .closest_hit(origin, direction, f32::INFINITY)
+                .unwrap_or((f32::INFINITY, NO_HIT));
+        }
         let ray = traversal_ray(origin, direction, f32::INFINITY);
         let mut hit = RayHit::none();
         let tris = &self.triangles;
         let sheared = ShearedRay::new(ray.origin, ray.direction);
         let test = |r: &Ray, id: usize| sheared.intersect(&tris[id], r.tmin, r.tmax);
         let found = match &self.accel {
-            Accel::Wide(bvh) => bvh.ray_traverse(ray, &mut hit, test),
+            Accel::Cwbvh(bvh) => bvh.ray_traverse(ray, &mut hit, test),
+            Accel::Bvh8(_) => unreachable!("traversed above"),
             Accel::Binary(bvh) => bvh.ray_traverse(ray, &mut hit, test),
         };
         if found {
@@ -305,12 +323,16 @@ impl World {
     /// `distance`.
     #[inline(always)]
     pub fn occluded(&self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
+        if let Accel::Bvh8(bvh) = &self.accel {
+            return bvh.occluded(origin, direction, distance);
+        }
         let ray = traversal_ray(origin, direction, distance);
         let tris = &self.triangles;
         let sheared = ShearedRay::new(ray.origin, ray.direction);
         let test = |r: &Ray, id: usize| sheared.intersect(&tris[id], r.tmin, r.tmax);
         !match &self.accel {
-            Accel::Wide(bvh) => bvh.ray_traverse_miss(ray, test),
+            Accel::Cwbvh(bvh) => bvh.ray_traverse_miss(ray, test),
+            Accel::Bvh8(_) => unreachable!("traversed above"),
             Accel::Binary(bvh) => bvh.ray_traverse_miss(ray, test),
         }
     }

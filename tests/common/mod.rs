@@ -122,7 +122,7 @@ pub fn inside_camera(width: u32, height: u32) -> Camera {
 
 /// Renders `input` through the full pipeline.
 pub fn render_input(input: &SceneInput, camera: Camera, settings: &RenderSettings) -> RenderOutput {
-    let world = World::build(input, camera, BvhKind::Wide).expect("world builds");
+    let world = World::build(input, camera, BvhKind::Bvh8).expect("world builds");
     render(&world, settings, |_| {}).expect("render runs")
 }
 

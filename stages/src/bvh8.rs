@@ -1,0 +1,380 @@
+//! wavepath's own 8-wide BVH: uncompressed 8-child nodes tested against a ray with one
+//! 8-lane slab test, and leaves of up to eight triangles tested as one
+//! [`TrianglePacket`].
+//!
+//! It is built by collapsing obvhs's binary BVH (PLOC with reinsertion), the way Embree and
+//! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
+//! nodes below it until it has eight children, and any subtree of at most
+//! [`LEAF_TRIANGLES`] triangles becomes one leaf. obvhs's compressed CWBVH (Ylitie et al.
+//! 2017) quantises boxes to 8 bits and decodes them on every visit, and tests its leaves'
+//! triangles one at a time; on a CPU with 8-wide vectors both cost more than they save
+//! (BENCHMARKS.md, "wavepath's own BVH8").
+//!
+//! Robustness. Triangle boxes come in padded by a few ulps of their own size and position
+//! (`PaddedTriangle` in [`crate::world`]), and the slab test widens each box's exit distance
+//! by 1 + 2γ₃ (Ize, "Robust BVH Ray Traversal", JCGT 2013), so the traversal never culls a box
+//! that the exact ray meets, and the leaves' test is watertight: no ray slips through a
+//! closed mesh (`tests/watertight.rs`).
+
+use crate::triangle_packet::{LANES, PacketRay, TrianglePacket};
+use glam::{Vec3, Vec3A};
+use obvhs::bvh2::Bvh2;
+use obvhs::fast_stack;
+use obvhs::faststack::FastStack;
+use obvhs::triangle::Triangle;
+use wide::f32x8;
+
+/// The most triangles a leaf holds: one packet.
+pub const LEAF_TRIANGLES: usize = LANES;
+
+/// A child slot's reference: an inner node's index, or [`LEAF`] | a packet's index, or
+/// [`EMPTY`].
+type ChildRef = u32;
+const LEAF: ChildRef = 1 << 31;
+const EMPTY: ChildRef = u32::MAX;
+
+/// 1 + 2γ₃ (γₙ = nε/(1 − nε), ε = 2⁻²⁴): Ize's bound on the slab test's relative rounding.
+const EXIT_WIDENING: f32 =
+    1.0 + 2.0 * (3.0 * f32::EPSILON / 2.0) / (1.0 - 3.0 * f32::EPSILON / 2.0);
+
+/// An inner node: the boxes of its (up to) eight children, structure-of-arrays.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+struct Node {
+    /// min x, min y, min z, max x, max y, max z of each child; empty slots hold an inverted
+    /// box (+∞ … −∞) that no ray enters.
+    bounds: [f32x8; 6],
+    children: [ChildRef; 8],
+}
+
+impl Node {
+    fn empty() -> Self {
+        let inf = f32x8::splat(f32::INFINITY);
+        Self {
+            bounds: [inf, inf, inf, -inf, -inf, -inf],
+            children: [EMPTY; 8],
+        }
+    }
+
+    fn set_child(&mut self, slot: usize, min: Vec3A, max: Vec3A, child: ChildRef) {
+        for axis in 0..3 {
+            self.bounds[axis].as_mut_array()[slot] = min[axis];
+            self.bounds[3 + axis].as_mut_array()[slot] = max[axis];
+        }
+        self.children[slot] = child;
+    }
+}
+
+/// The 8-wide BVH over a world's triangles.
+#[derive(Clone, Debug)]
+pub struct Bvh8 {
+    nodes: Vec<Node>,
+    packets: Vec<TrianglePacket>,
+    /// Stack entries a traversal may need: 7 per level below the root, plus one.
+    stack_size: usize,
+}
+
+/// A traversal stack entry: a child and the distance at which the ray enters its box.
+#[derive(Clone, Copy, Default)]
+struct Entry {
+    child: ChildRef,
+    t_enter: f32,
+}
+
+/// The ray as the slab test needs it.
+struct SlabRay {
+    origin: [f32x8; 3],
+    inv_direction: [f32x8; 3],
+    /// For each axis, the index into `Node::bounds` of the plane the ray crosses first.
+    near: [usize; 3],
+}
+
+impl SlabRay {
+    #[inline(always)]
+    fn new(origin: Vec3, direction: Vec3) -> Self {
+        // A zero component would give 0 · ∞ = NaN where a box's plane contains the origin;
+        // a tiny slope instead keeps every product finite or ±∞ and the test conservative.
+        let guard = |d: f32| {
+            if d.abs() < 1e-30 {
+                1e-30f32.copysign(d)
+            } else {
+                d
+            }
+        };
+        let inv = Vec3::new(
+            1.0 / guard(direction.x),
+            1.0 / guard(direction.y),
+            1.0 / guard(direction.z),
+        );
+        let near = |i: usize| if inv[i] >= 0.0 { i } else { i + 3 };
+        Self {
+            origin: [
+                f32x8::splat(origin.x),
+                f32x8::splat(origin.y),
+                f32x8::splat(origin.z),
+            ],
+            inv_direction: [
+                f32x8::splat(inv.x),
+                f32x8::splat(inv.y),
+                f32x8::splat(inv.z),
+            ],
+            near: [near(0), near(1), near(2)],
+        }
+    }
+
+    /// The children whose boxes the ray enters within [`t_min`, `t_max`] (bit i for slot i),
+    /// and each child's entry distance.
+    #[inline(always)]
+    fn test(&self, node: &Node, t_min: f32, t_max: f32) -> (u32, f32x8) {
+        let b = &node.bounds;
+        let plane =
+            |axis: usize, index: usize| (b[index] - self.origin[axis]) * self.inv_direction[axis];
+        let [nx, ny, nz] = self.near;
+        let enter = plane(0, nx)
+            .fast_max(plane(1, ny))
+            .fast_max(plane(2, nz))
+            .fast_max(f32x8::splat(t_min));
+        let exit = plane(0, (nx + 3) % 6)
+            .fast_min(plane(1, (ny + 3) % 6))
+            .fast_min(plane(2, (nz + 3) % 6))
+            * f32x8::splat(EXIT_WIDENING);
+        let exit = exit.fast_min(f32x8::splat(t_max));
+        (enter.simd_le(exit).to_bitmask(), enter)
+    }
+}
+
+impl Bvh8 {
+    /// Collapses `bvh2` (built over `triangles`, in their input order) into an 8-wide BVH.
+    /// Returns it and the order in which the world must store its triangles: the BVH's
+    /// triangle `i` is input triangle `order[i]`.
+    pub fn from_bvh2(bvh2: &Bvh2, triangles: &[Triangle]) -> (Self, Vec<u32>) {
+        let counts = subtree_triangle_counts(bvh2);
+        let mut nodes = vec![Node::empty()];
+        let mut packets = Vec::new();
+        let mut order = Vec::with_capacity(triangles.len());
+        // (binary node to expand, wide node it fills, depth of that wide node)
+        let mut work = vec![(0usize, 0usize, 0usize)];
+        let mut max_depth = 0;
+        if bvh2.nodes.is_empty() {
+            return (
+                Self {
+                    nodes,
+                    packets,
+                    stack_size: 1,
+                },
+                order,
+            );
+        }
+        if counts[0] as usize <= LEAF_TRIANGLES {
+            // The whole scene is one leaf, under a root with one child.
+            let packet = gather_leaf(bvh2, 0, triangles, &mut order, &mut packets);
+            let root = &bvh2.nodes[0].aabb;
+            nodes[0].set_child(0, root.min, root.max, LEAF | packet);
+            work.clear();
+        }
+        while let Some((binary, wide, depth)) = work.pop() {
+            max_depth = max_depth.max(depth);
+            let children = widest_children(bvh2, binary, &counts);
+            for (slot, &child) in children.iter().enumerate() {
+                let aabb = bvh2.nodes[child].aabb;
+                let reference = if counts[child] as usize <= LEAF_TRIANGLES {
+                    LEAF | gather_leaf(bvh2, child, triangles, &mut order, &mut packets)
+                } else {
+                    nodes.push(Node::empty());
+                    work.push((child, nodes.len() - 1, depth + 1));
+                    (nodes.len() - 1) as u32
+                };
+                nodes[wide].set_child(slot, aabb.min, aabb.max, reference);
+            }
+        }
+        let stack_size = 7 * (max_depth + 1) + 1;
+        (
+            Self {
+                nodes,
+                packets,
+                stack_size,
+            },
+            order,
+        )
+    }
+
+    /// Closest hit of the ray from `origin` along `direction` within (0, `t_max`]:
+    /// (distance in units of the direction's length, triangle index), or `None`.
+    #[inline(always)]
+    pub fn closest_hit(&self, origin: Vec3, direction: Vec3, t_max: f32) -> Option<(f32, u32)> {
+        let slab = SlabRay::new(origin, direction);
+        let ray = PacketRay::new(origin.into(), direction.into());
+        let mut best: Option<(f32, u32)> = None;
+        let mut t_best = t_max;
+        fast_stack!(Entry, (32, 64, 128, 256), self.stack_size, stack, {
+            stack.push(Entry {
+                child: 0,
+                t_enter: 0.0,
+            });
+            while let Some(entry) = stack.pop() {
+                if entry.t_enter > t_best {
+                    continue;
+                }
+                if entry.child & LEAF != 0 {
+                    let packet = &self.packets[(entry.child & !LEAF) as usize];
+                    if let Some(hit) = ray.closest(packet, 0.0, t_best) {
+                        t_best = hit.0;
+                        best = Some(hit);
+                    }
+                    continue;
+                }
+                let node = &self.nodes[entry.child as usize];
+                let (hits, t_enter) = slab.test(node, 0.0, t_best);
+                push_nearest_last(&mut stack, node, hits, t_enter);
+            }
+        });
+        best
+    }
+
+    /// Whether anything lies on the ray from `origin` along `direction` within (0, `t_max`].
+    #[inline(always)]
+    pub fn occluded(&self, origin: Vec3, direction: Vec3, t_max: f32) -> bool {
+        let slab = SlabRay::new(origin, direction);
+        let ray = PacketRay::new(origin.into(), direction.into());
+        fast_stack!(ChildRef, (32, 64, 128, 256), self.stack_size, stack, {
+            stack.push(0);
+            while let Some(child) = stack.pop() {
+                if child & LEAF != 0 {
+                    if ray.any(&self.packets[(child & !LEAF) as usize], 0.0, t_max) {
+                        return true;
+                    }
+                    continue;
+                }
+                let node = &self.nodes[child as usize];
+                let (mut hits, _) = slab.test(node, 0.0, t_max);
+                while hits != 0 {
+                    stack.push(node.children[hits.trailing_zeros() as usize]);
+                    hits &= hits - 1;
+                }
+            }
+        });
+        false
+    }
+
+    /// Inner nodes and leaves, for the build summary.
+    pub fn node_and_leaf_counts(&self) -> (usize, usize) {
+        (self.nodes.len(), self.packets.len())
+    }
+}
+
+/// Pushes the children in `hits` so that the nearest is popped first.
+#[inline(always)]
+fn push_nearest_last(stack: &mut impl FastStack<Entry>, node: &Node, hits: u32, t_enter: f32x8) {
+    let t = t_enter.to_array();
+    match hits.count_ones() {
+        0 => {}
+        1 => {
+            let slot = hits.trailing_zeros() as usize;
+            stack.push(Entry {
+                child: node.children[slot],
+                t_enter: t[slot],
+            });
+        }
+        _ => {
+            // Insertion sort of at most eight entries, farthest first.
+            let mut sorted = [Entry::default(); 8];
+            let mut n = 0;
+            let mut rest = hits;
+            while rest != 0 {
+                let slot = rest.trailing_zeros() as usize;
+                rest &= rest - 1;
+                let entry = Entry {
+                    child: node.children[slot],
+                    t_enter: t[slot],
+                };
+                let mut i = n;
+                while i > 0 && sorted[i - 1].t_enter < entry.t_enter {
+                    sorted[i] = sorted[i - 1];
+                    i -= 1;
+                }
+                sorted[i] = entry;
+                n += 1;
+            }
+            for entry in &sorted[..n] {
+                stack.push(*entry);
+            }
+        }
+    }
+}
+
+/// Triangles under each node of `bvh2`.
+fn subtree_triangle_counts(bvh2: &Bvh2) -> Vec<u32> {
+    let mut preorder = Vec::with_capacity(bvh2.nodes.len());
+    let mut stack = vec![0usize];
+    while let Some(n) = stack.pop() {
+        preorder.push(n);
+        let node = &bvh2.nodes[n];
+        if node.prim_count == 0 {
+            stack.push(node.first_index as usize);
+            stack.push(node.first_index as usize + 1);
+        }
+    }
+    let mut counts = vec![0u32; bvh2.nodes.len()];
+    for &n in preorder.iter().rev() {
+        let node = &bvh2.nodes[n];
+        counts[n] = if node.prim_count == 0 {
+            counts[node.first_index as usize] + counts[node.first_index as usize + 1]
+        } else {
+            node.prim_count
+        };
+    }
+    counts
+}
+
+/// Up to eight nodes under inner node `binary` that cover it: its two children, then
+/// repeatedly the largest-area one that is too big for a leaf replaced by its two children.
+fn widest_children(bvh2: &Bvh2, binary: usize, counts: &[u32]) -> Vec<usize> {
+    let node = &bvh2.nodes[binary];
+    let mut children = vec![node.first_index as usize, node.first_index as usize + 1];
+    while children.len() < 8 {
+        let splittable = children
+            .iter()
+            .enumerate()
+            .filter(|&(_, &c)| bvh2.nodes[c].prim_count == 0 && counts[c] as usize > LEAF_TRIANGLES)
+            .max_by(|a, b| {
+                let area = |c: usize| bvh2.nodes[c].aabb.half_area();
+                area(*a.1).total_cmp(&area(*b.1))
+            })
+            .map(|(i, _)| i);
+        let Some(i) = splittable else { break };
+        let split = &bvh2.nodes[children[i]];
+        children[i] = split.first_index as usize;
+        children.push(split.first_index as usize + 1);
+    }
+    children
+}
+
+/// Appends the triangles under `binary` to `order` as one new packet; returns its index.
+fn gather_leaf(
+    bvh2: &Bvh2,
+    binary: usize,
+    triangles: &[Triangle],
+    order: &mut Vec<u32>,
+    packets: &mut Vec<TrianglePacket>,
+) -> u32 {
+    let first = order.len();
+    let mut stack = vec![binary];
+    while let Some(n) = stack.pop() {
+        let node = &bvh2.nodes[n];
+        if node.prim_count == 0 {
+            stack.push(node.first_index as usize + 1);
+            stack.push(node.first_index as usize);
+        } else {
+            let start = node.first_index as usize;
+            order.extend_from_slice(
+                &bvh2.primitive_indices[start..start + node.prim_count as usize],
+            );
+        }
+    }
+    let members: Vec<Triangle> = order[first..]
+        .iter()
+        .map(|&i| triangles[i as usize])
+        .collect();
+    packets.push(TrianglePacket::new(first as u32, &members));
+    (packets.len() - 1) as u32
+}
