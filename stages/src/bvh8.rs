@@ -16,16 +16,21 @@
 //! that the exact ray meets, and the leaves' test is watertight: no ray slips through a
 //! closed mesh (`tests/watertight.rs`).
 
+use crate::traversal_stack::TraversalStack;
 use crate::triangle_packet::{LANES, PacketRay, TrianglePacket};
 use glam::{Vec3, Vec3A};
 use obvhs::bvh2::Bvh2;
-use obvhs::fast_stack;
-use obvhs::faststack::FastStack;
+use obvhs::faststack::{FastStack, HeapStack};
 use obvhs::triangle::Triangle;
 use wide::f32x8;
 
 /// The most triangles a leaf holds: one packet.
 pub const LEAF_TRIANGLES: usize = LANES;
+
+/// Traversal stack entries kept in an array on the call stack; deeper trees (a traversal
+/// needs 7 entries per level) use a heap stack. 64 covers eight levels below the root,
+/// 8⁸ leaves, which is more than the million-triangle mesh needs.
+const SMALL_STACK: usize = 64;
 
 /// A child slot's reference: an inner node's index, or [`LEAF`] | a packet's index, or
 /// [`EMPTY`].
@@ -70,7 +75,8 @@ impl Node {
 pub struct Bvh8 {
     nodes: Vec<Node>,
     packets: Vec<TrianglePacket>,
-    /// Stack entries a traversal may need: 7 per level below the root, plus one.
+    /// Stack entries a traversal may need: 7 per level, plus one. Each inner node visited
+    /// takes one entry off (or continues with it) and pushes at most 8.
     stack_size: usize,
 }
 
@@ -202,57 +208,107 @@ impl Bvh8 {
     /// (distance in units of the direction's length, triangle index), or `None`.
     #[inline(always)]
     pub fn closest_hit(&self, origin: Vec3, direction: Vec3, t_max: f32) -> Option<(f32, u32)> {
-        let slab = SlabRay::new(origin, direction);
-        let ray = PacketRay::new(origin.into(), direction.into());
-        let mut best: Option<(f32, u32)> = None;
-        let mut t_best = t_max;
-        fast_stack!(Entry, (32, 64, 128, 256), self.stack_size, stack, {
-            stack.push(Entry {
-                child: 0,
-                t_enter: 0.0,
-            });
-            while let Some(entry) = stack.pop() {
-                if entry.t_enter > t_best {
-                    continue;
-                }
-                if entry.child & LEAF != 0 {
-                    let packet = &self.packets[(entry.child & !LEAF) as usize];
-                    if let Some(hit) = ray.closest(packet, 0.0, t_best) {
-                        t_best = hit.0;
-                        best = Some(hit);
-                    }
-                    continue;
-                }
-                let node = &self.nodes[entry.child as usize];
-                let (hits, t_enter) = slab.test(node, 0.0, t_best);
-                push_nearest_last(&mut stack, node, hits, t_enter);
-            }
-        });
-        best
+        if self.stack_size <= SMALL_STACK {
+            let stack = TraversalStack::<Entry, SMALL_STACK>::new();
+            self.closest_hit_with(stack, origin, direction, t_max)
+        } else {
+            self.closest_hit_deep(origin, direction, t_max)
+        }
     }
 
     /// Whether anything lies on the ray from `origin` along `direction` within (0, `t_max`].
     #[inline(always)]
     pub fn occluded(&self, origin: Vec3, direction: Vec3, t_max: f32) -> bool {
+        if self.stack_size <= SMALL_STACK {
+            let stack = TraversalStack::<ChildRef, SMALL_STACK>::new();
+            self.occluded_with(stack, origin, direction, t_max)
+        } else {
+            self.occluded_deep(origin, direction, t_max)
+        }
+    }
+
+    /// [`Self::closest_hit`] in a tree too deep for the small stack. Kept out of line: one
+    /// inlined traversal per call site is enough code (the two together in every
+    /// specialised kernel made the release test build 1.8× slower).
+    #[inline(never)]
+    fn closest_hit_deep(&self, origin: Vec3, direction: Vec3, t_max: f32) -> Option<(f32, u32)> {
+        let stack = HeapStack::new_with_capacity(self.stack_size);
+        self.closest_hit_with(stack, origin, direction, t_max)
+    }
+
+    /// [`Self::occluded`] in a tree too deep for the small stack.
+    #[inline(never)]
+    fn occluded_deep(&self, origin: Vec3, direction: Vec3, t_max: f32) -> bool {
+        let stack = HeapStack::new_with_capacity(self.stack_size);
+        self.occluded_with(stack, origin, direction, t_max)
+    }
+
+    /// [`Self::closest_hit`] with a stack that holds at least `self.stack_size` entries.
+    #[inline(always)]
+    fn closest_hit_with(
+        &self,
+        mut stack: impl FastStack<Entry>,
+        origin: Vec3,
+        direction: Vec3,
+        t_max: f32,
+    ) -> Option<(f32, u32)> {
         let slab = SlabRay::new(origin, direction);
         let ray = PacketRay::new(origin.into(), direction.into());
-        fast_stack!(ChildRef, (32, 64, 128, 256), self.stack_size, stack, {
-            stack.push(0);
-            while let Some(child) = stack.pop() {
-                if child & LEAF != 0 {
-                    if ray.any(&self.packets[(child & !LEAF) as usize], 0.0, t_max) {
-                        return true;
-                    }
-                    continue;
+        let mut best: Option<(f32, u32)> = None;
+        let mut t_best = t_max;
+        // The nearest child of the last node goes straight to `next` instead of through the
+        // stack.
+        let mut next = Some(0);
+        loop {
+            let child = match next.take() {
+                Some(child) => child,
+                None => match stack.pop() {
+                    Some(entry) if entry.t_enter <= t_best => entry.child,
+                    Some(_) => continue,
+                    None => break,
+                },
+            };
+            if child & LEAF != 0 {
+                let packet = &self.packets[(child & !LEAF) as usize];
+                if let Some(hit) = ray.closest(packet, 0.0, t_best) {
+                    t_best = hit.0;
+                    best = Some(hit);
                 }
-                let node = &self.nodes[child as usize];
-                let (mut hits, _) = slab.test(node, 0.0, t_max);
-                while hits != 0 {
-                    stack.push(node.children[hits.trailing_zeros() as usize]);
-                    hits &= hits - 1;
-                }
+                continue;
             }
-        });
+            let node = &self.nodes[child as usize];
+            let (hits, t_enter) = slab.test(node, 0.0, t_best);
+            next = push_all_but_nearest(&mut stack, node, hits, t_enter);
+        }
+        best
+    }
+
+    /// [`Self::occluded`] with a stack that holds at least `self.stack_size` entries.
+    #[inline(always)]
+    fn occluded_with(
+        &self,
+        mut stack: impl FastStack<ChildRef>,
+        origin: Vec3,
+        direction: Vec3,
+        t_max: f32,
+    ) -> bool {
+        let slab = SlabRay::new(origin, direction);
+        let ray = PacketRay::new(origin.into(), direction.into());
+        stack.push(0);
+        while let Some(child) = stack.pop() {
+            if child & LEAF != 0 {
+                if ray.any(&self.packets[(child & !LEAF) as usize], 0.0, t_max) {
+                    return true;
+                }
+                continue;
+            }
+            let node = &self.nodes[child as usize];
+            let (mut hits, _) = slab.test(node, 0.0, t_max);
+            while hits != 0 {
+                stack.push(node.children[hits.trailing_zeros() as usize]);
+                hits &= hits - 1;
+            }
+        }
         false
     }
 
@@ -262,20 +318,20 @@ impl Bvh8 {
     }
 }
 
-/// Pushes the children in `hits` so that the nearest is popped first.
+/// Returns the nearest of the children in `hits` and pushes the others so that the nearer
+/// are popped first.
 #[inline(always)]
-fn push_nearest_last(stack: &mut impl FastStack<Entry>, node: &Node, hits: u32, t_enter: f32x8) {
-    let t = t_enter.to_array();
+fn push_all_but_nearest(
+    stack: &mut impl FastStack<Entry>,
+    node: &Node,
+    hits: u32,
+    t_enter: f32x8,
+) -> Option<ChildRef> {
     match hits.count_ones() {
-        0 => {}
-        1 => {
-            let slot = hits.trailing_zeros() as usize;
-            stack.push(Entry {
-                child: node.children[slot],
-                t_enter: t[slot],
-            });
-        }
+        0 => None,
+        1 => Some(node.children[hits.trailing_zeros() as usize]),
         _ => {
+            let t = t_enter.to_array();
             // Insertion sort of at most eight entries, farthest first.
             let mut sorted = [Entry::default(); 8];
             let mut n = 0;
@@ -295,9 +351,10 @@ fn push_nearest_last(stack: &mut impl FastStack<Entry>, node: &Node, hits: u32, 
                 sorted[i] = entry;
                 n += 1;
             }
-            for entry in &sorted[..n] {
+            for entry in &sorted[..n - 1] {
                 stack.push(*entry);
             }
+            Some(sorted[n - 1].child)
         }
     }
 }

@@ -48,6 +48,7 @@ pub mod rng;
 pub mod shade;
 pub mod surface;
 pub mod texture;
+pub mod traversal_stack;
 pub mod triangle_packet;
 pub mod warp;
 pub mod watertight;
