@@ -4,8 +4,8 @@
 //!
 //! It is built by collapsing obvhs's binary BVH (PLOC with reinsertion), the way Embree and
 //! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
-//! nodes below it until it has eight children, and any subtree of at most
-//! [`LEAF_TRIANGLES`] triangles becomes one leaf. obvhs's compressed CWBVH (Ylitie et al.
+//! nodes below it until it has eight children, and each leaf of the binary BVH (at most
+//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet. obvhs's compressed CWBVH (Ylitie et al.
 //! 2017) quantises boxes to 8 bits and decodes them on every visit, and tests its leaves'
 //! triangles one at a time; on a CPU with 8-wide vectors both cost more than they save
 //! (BENCHMARKS.md, "wavepath's own BVH8").
@@ -154,7 +154,6 @@ impl Bvh8 {
     /// Returns it and the order in which the world must store its triangles: the BVH's
     /// triangle `i` is input triangle `order[i]`.
     pub fn from_bvh2(bvh2: &Bvh2, triangles: &[Triangle]) -> (Self, Vec<u32>) {
-        let counts = subtree_triangle_counts(bvh2);
         let mut nodes = vec![Node::empty()];
         let mut packets = Vec::new();
         let mut order = Vec::with_capacity(triangles.len());
@@ -171,7 +170,7 @@ impl Bvh8 {
                 order,
             );
         }
-        if counts[0] as usize <= LEAF_TRIANGLES {
+        if becomes_leaf(bvh2, 0) {
             // The whole scene is one leaf, under a root with one child.
             let packet = gather_leaf(bvh2, 0, triangles, &mut order, &mut packets);
             let root = &bvh2.nodes[0].aabb;
@@ -180,10 +179,10 @@ impl Bvh8 {
         }
         while let Some((binary, wide, depth)) = work.pop() {
             max_depth = max_depth.max(depth);
-            let children = widest_children(bvh2, binary, &counts);
+            let children = widest_children(bvh2, binary);
             for (slot, &child) in children.iter().enumerate() {
                 let aabb = bvh2.nodes[child].aabb;
-                let reference = if counts[child] as usize <= LEAF_TRIANGLES {
+                let reference = if becomes_leaf(bvh2, child) {
                     LEAF | gather_leaf(bvh2, child, triangles, &mut order, &mut packets)
                 } else {
                     nodes.push(Node::empty());
@@ -294,19 +293,20 @@ impl Bvh8 {
     ) -> bool {
         let slab = SlabRay::new(origin, direction);
         let ray = PacketRay::new(origin.into(), direction.into());
+        // Any hit ends the query, so a node's leaves are tested as soon as the node is,
+        // before any of its inner children is descended.
         stack.push(0);
-        while let Some(child) = stack.pop() {
-            if child & LEAF != 0 {
-                if ray.any(&self.packets[(child & !LEAF) as usize], 0.0, t_max) {
-                    return true;
-                }
-                continue;
-            }
-            let node = &self.nodes[child as usize];
+        while let Some(inner) = stack.pop() {
+            let node = &self.nodes[inner as usize];
             let (mut hits, _) = slab.test(node, 0.0, t_max);
             while hits != 0 {
-                stack.push(node.children[hits.trailing_zeros() as usize]);
+                let child = node.children[hits.trailing_zeros() as usize];
                 hits &= hits - 1;
+                if child & LEAF == 0 {
+                    stack.push(child);
+                } else if ray.any(&self.packets[(child & !LEAF) as usize], 0.0, t_max) {
+                    return true;
+                }
             }
         }
         false
@@ -359,40 +359,24 @@ fn push_all_but_nearest(
     }
 }
 
-/// Triangles under each node of `bvh2`.
-fn subtree_triangle_counts(bvh2: &Bvh2) -> Vec<u32> {
-    let mut preorder = Vec::with_capacity(bvh2.nodes.len());
-    let mut stack = vec![0usize];
-    while let Some(n) = stack.pop() {
-        preorder.push(n);
-        let node = &bvh2.nodes[n];
-        if node.prim_count == 0 {
-            stack.push(node.first_index as usize);
-            stack.push(node.first_index as usize + 1);
-        }
-    }
-    let mut counts = vec![0u32; bvh2.nodes.len()];
-    for &n in preorder.iter().rev() {
-        let node = &bvh2.nodes[n];
-        counts[n] = if node.prim_count == 0 {
-            counts[node.first_index as usize] + counts[node.first_index as usize + 1]
-        } else {
-            node.prim_count
-        };
-    }
-    counts
+/// Whether node `n` of `bvh2` becomes one leaf packet: where obvhs's SAH collapse made it a
+/// leaf (at most [`LEAF_TRIANGLES`] triangles). Merging every subtree of at most eight
+/// triangles instead was 4-10 % slower: it puts far-apart triangles (two walls of a room)
+/// under one large box that most rays enter.
+fn becomes_leaf(bvh2: &Bvh2, n: usize) -> bool {
+    bvh2.nodes[n].prim_count > 0
 }
 
 /// Up to eight nodes under inner node `binary` that cover it: its two children, then
-/// repeatedly the largest-area one that is too big for a leaf replaced by its two children.
-fn widest_children(bvh2: &Bvh2, binary: usize, counts: &[u32]) -> Vec<usize> {
+/// repeatedly the largest-area one that is not a leaf replaced by its two children.
+fn widest_children(bvh2: &Bvh2, binary: usize) -> Vec<usize> {
     let node = &bvh2.nodes[binary];
     let mut children = vec![node.first_index as usize, node.first_index as usize + 1];
     while children.len() < 8 {
         let splittable = children
             .iter()
             .enumerate()
-            .filter(|&(_, &c)| bvh2.nodes[c].prim_count == 0 && counts[c] as usize > LEAF_TRIANGLES)
+            .filter(|&(_, &c)| !becomes_leaf(bvh2, c))
             .max_by(|a, b| {
                 let area = |c: usize| bvh2.nodes[c].aabb.half_area();
                 area(*a.1).total_cmp(&area(*b.1))

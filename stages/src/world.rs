@@ -211,7 +211,14 @@ impl World {
         let start = Instant::now();
         let padded: Vec<PaddedTriangle> = tris.iter().map(|t| PaddedTriangle(*t)).collect();
         let mut core = Duration::ZERO;
-        let params = BvhBuildParams::medium_build();
+        let mut params = BvhBuildParams::medium_build();
+        if kind == BvhKind::Bvh8 {
+            // bvh8 tests a leaf's (up to 8) triangles in one packet, so a triangle costs
+            // less against a node visit than obvhs's default of 3 assumes. 2 was the best
+            // of 0.5, 1, 2, 3 and 6 on both the Cornell box and the big mesh
+            // (BENCHMARKS.md, "wavepath's own BVH8").
+            params.collapse_traversal_cost = 2.0;
+        }
         let (accel, order) = match kind {
             BvhKind::Bvh8 => {
                 let binary = build_bvh2(&padded, params, &mut core);
