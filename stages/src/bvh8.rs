@@ -27,10 +27,11 @@ use wide::f32x8;
 /// The most triangles a leaf holds: one packet.
 pub const LEAF_TRIANGLES: usize = LANES;
 
-/// Traversal stack entries kept in an array on the call stack; deeper trees (a traversal
-/// needs 7 entries per level) use a heap stack. 64 covers eight levels below the root,
-/// 8⁸ leaves, which is more than the million-triangle mesh needs.
-const SMALL_STACK: usize = 64;
+/// Traversal stack entries kept in an array on the call stack (uninitialised, so its size
+/// costs nothing per ray); deeper trees (a traversal needs 7 entries per level) use a heap
+/// stack, allocated per ray. 256 covers 36 levels; the million-triangle mesh has 11 and
+/// needs 78 entries. With 64, it took the heap stack and traced 20-30 % slower.
+const SMALL_STACK: usize = 256;
 
 /// A child slot's reference: an inner node's index, or [`LEAF`] | a packet's index, or
 /// [`EMPTY`].
@@ -418,4 +419,83 @@ fn gather_leaf(
         .collect();
     packets.push(TrianglePacket::new(first as u32, &members));
     (packets.len() - 1) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::watertight::ShearedRay;
+    use obvhs::BvhBuildParams;
+    use obvhs::bvh2::builder::build_bvh2;
+
+    fn lcg(state: &mut u64) -> f32 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    }
+
+    /// A soup of small random triangles in [-1, 1]³, the BVH over it, and the triangles
+    /// in the BVH's order.
+    fn soup(count: usize, seed: u64) -> (Bvh8, Vec<Triangle>) {
+        let mut s = seed;
+        let triangles: Vec<Triangle> = (0..count)
+            .map(|_| {
+                let c = Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
+                let mut v = || c + 0.1 * Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
+                Triangle {
+                    v0: v(),
+                    v1: v(),
+                    v2: v(),
+                }
+            })
+            .collect();
+        let mut time = std::time::Duration::ZERO;
+        let bvh2 = build_bvh2(&triangles, BvhBuildParams::medium_build(), &mut time);
+        let (bvh, order) = Bvh8::from_bvh2(&bvh2, &triangles);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(
+            sorted,
+            (0..count as u32).collect::<Vec<_>>(),
+            "a permutation"
+        );
+        (bvh, order.iter().map(|&i| triangles[i as usize]).collect())
+    }
+
+    #[test]
+    fn both_stacks_find_the_brute_force_closest_hit_and_occlusion() {
+        let (bvh, triangles) = soup(3000, 11);
+        let mut s = 5u64;
+        for _ in 0..3000 {
+            let origin = Vec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 1.5;
+            let direction = Vec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)).normalize();
+            let scalar = ShearedRay::new(origin.into(), direction.into());
+            let brute = triangles
+                .iter()
+                .enumerate()
+                .map(|(i, t)| (scalar.intersect(t, 0.0, f32::INFINITY), i as u32))
+                .filter(|(t, _)| t.is_finite())
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let small = bvh.closest_hit(origin, direction, f32::INFINITY);
+            let deep = bvh.closest_hit_deep(origin, direction, f32::INFINITY);
+            assert_eq!(small.map(|h| h.0.to_bits()), brute.map(|h| h.0.to_bits()));
+            assert_eq!(small, deep);
+            for t_max in [0.5, 2.0] {
+                let blocked = brute.is_some_and(|(t, _)| t <= t_max);
+                assert_eq!(bvh.occluded(origin, direction, t_max), blocked);
+                assert_eq!(bvh.occluded_deep(origin, direction, t_max), blocked);
+            }
+        }
+    }
+
+    #[test]
+    fn a_single_triangle_is_one_leaf_under_the_root() {
+        let (bvh, triangles) = soup(1, 3);
+        assert_eq!(bvh.node_and_leaf_counts(), (1, 1));
+        let c = (triangles[0].v0 + triangles[0].v1 + triangles[0].v2) / 3.0;
+        let origin = Vec3::from(c) + Vec3::Z * 5.0;
+        let hit = bvh.closest_hit(origin, (Vec3::from(c) - origin).normalize(), f32::INFINITY);
+        assert_eq!(hit.map(|h| h.1), Some(0));
+    }
 }

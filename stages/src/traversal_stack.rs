@@ -1,10 +1,10 @@
 //! A fixed-capacity stack for BVH traversal that costs nothing to create.
 //!
 //! A traversal starts once per ray, and most rays push only a few entries. obvhs's
-//! `StackStack` default-initialises its whole array at every start: with 64 entries of
-//! 8 bytes that was 7 % of the Cornell box's render time (2.57 against 2.75 M paths/s with
-//! 32 entries; BENCHMARKS.md, "wavepath's own BVH8"). This one leaves its slots
-//! uninitialised until pushed.
+//! `StackStack` default-initialises its whole array at every start, 512 bytes for 64
+//! entries. This one leaves its slots uninitialised until pushed: 3.15 against 3.04 M
+//! paths/s on the Cornell box (medians of 5 interleaved rounds, faster in 4 of them;
+//! BENCHMARKS.md, "wavepath's own BVH8").
 
 use obvhs::faststack::FastStack;
 use std::mem::MaybeUninit;
