@@ -5,10 +5,10 @@
 //! It is built by collapsing obvhs's binary BVH (PLOC with reinsertion), the way Embree and
 //! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
 //! nodes below it until it has eight children, and each leaf of the binary BVH (at most
-//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet. obvhs's compressed CWBVH (Ylitie et al.
-//! 2017) quantises boxes to 8 bits and decodes them on every visit, and tests its leaves'
-//! triangles one at a time; on a CPU with 8-wide vectors both cost more than they save
-//! (BENCHMARKS.md, "wavepath's own BVH8").
+//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet.
+//! obvhs's compressed CWBVH (Ylitie et al. 2017) quantises boxes to 8 bits and decodes them
+//! on every visit, and tests its leaves' triangles one at a time; on a CPU with 8-wide
+//! vectors both cost more than they save (BENCHMARKS.md, "wavepath's own BVH8").
 //!
 //! Robustness. Triangle boxes come in padded by a few ulps of their own size and position
 //! (`PaddedTriangle` in [`crate::world`]), and the slab test widens each box's exit distance
@@ -155,8 +155,13 @@ impl Bvh8 {
     /// Returns it and the order in which the world must store its triangles: the BVH's
     /// triangle `i` is input triangle `order[i]`.
     pub fn from_bvh2(bvh2: &Bvh2, triangles: &[Triangle]) -> (Self, Vec<u32>) {
-        let mut nodes = vec![Node::empty()];
-        let mut packets = Vec::new();
+        // A binary tree of n nodes has (n + 1) / 2 leaves, each one packet here, and a wide
+        // node has at least two children. Reserving both up front saves the copies of
+        // growing them (a third of the collapse's time at a million triangles).
+        let leaves = bvh2.nodes.len().div_ceil(2);
+        let mut nodes = Vec::with_capacity(leaves / 2 + 1);
+        nodes.push(Node::empty());
+        let mut packets = Vec::with_capacity(leaves);
         let mut order = Vec::with_capacity(triangles.len());
         // (binary node to expand, wide node it fills, depth of that wide node)
         let mut work = vec![(0usize, 0usize, 0usize)];
@@ -391,7 +396,8 @@ fn widest_children(bvh2: &Bvh2, binary: usize) -> Vec<usize> {
     children
 }
 
-/// Appends the triangles under `binary` to `order` as one new packet; returns its index.
+/// Appends the triangles of leaf `binary` of `bvh2` to `order` as one new packet; returns
+/// its index.
 fn gather_leaf(
     bvh2: &Bvh2,
     binary: usize,
@@ -399,25 +405,19 @@ fn gather_leaf(
     order: &mut Vec<u32>,
     packets: &mut Vec<TrianglePacket>,
 ) -> u32 {
+    let node = &bvh2.nodes[binary];
+    debug_assert!(becomes_leaf(bvh2, binary));
     let first = order.len();
-    let mut stack = vec![binary];
-    while let Some(n) = stack.pop() {
-        let node = &bvh2.nodes[n];
-        if node.prim_count == 0 {
-            stack.push(node.first_index as usize + 1);
-            stack.push(node.first_index as usize);
-        } else {
-            let start = node.first_index as usize;
-            order.extend_from_slice(
-                &bvh2.primitive_indices[start..start + node.prim_count as usize],
-            );
-        }
+    let start = node.first_index as usize;
+    order.extend_from_slice(&bvh2.primitive_indices[start..start + node.prim_count as usize]);
+    let mut members = [Triangle::default(); LEAF_TRIANGLES];
+    for (member, &i) in members.iter_mut().zip(&order[first..]) {
+        *member = triangles[i as usize];
     }
-    let members: Vec<Triangle> = order[first..]
-        .iter()
-        .map(|&i| triangles[i as usize])
-        .collect();
-    packets.push(TrianglePacket::new(first as u32, &members));
+    packets.push(TrianglePacket::new(
+        first as u32,
+        &members[..order.len() - first],
+    ));
     (packets.len() - 1) as u32
 }
 

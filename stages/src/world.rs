@@ -211,13 +211,21 @@ impl World {
         let start = Instant::now();
         let padded: Vec<PaddedTriangle> = tris.iter().map(|t| PaddedTriangle(*t)).collect();
         let mut core = Duration::ZERO;
-        let mut params = BvhBuildParams::medium_build();
+        // For bvh8, obvhs's `fast_build` (less PLOC search, less reinsertion): it built the
+        // million-triangle mesh in 0.48-0.50 s against 0.57-0.65 s for `medium_build`, and
+        // bvh8 traced it as fast or faster (shadow rays +10 %; BENCHMARKS.md, "wavepath's
+        // own BVH8").
+        let mut params = match kind {
+            BvhKind::Bvh8 => BvhBuildParams::fast_build(),
+            BvhKind::Cwbvh | BvhKind::Binary => BvhBuildParams::medium_build(),
+        };
         if kind == BvhKind::Bvh8 {
             // bvh8 tests a leaf's (up to 8) triangles in one packet, so a triangle costs
             // less against a node visit than obvhs's default of 3 assumes. 2 was the best
-            // of 0.5, 1, 2, 3 and 6 on both the Cornell box and the big mesh
-            // (BENCHMARKS.md, "wavepath's own BVH8").
+            // of 0.5, 1, 2, 3 and 6 on both the Cornell box and the big mesh.
             params.collapse_traversal_cost = 2.0;
+            // A leaf must fit one packet.
+            params.max_prims_per_leaf = crate::bvh8::LEAF_TRIANGLES as u32;
         }
         let (accel, order) = match kind {
             BvhKind::Bvh8 => {
