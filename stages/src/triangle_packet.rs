@@ -7,6 +7,7 @@
 //! multiply-add), so a vertex or an edge shared by two triangles is evaluated identically
 //! whichever leaves and lanes they sit in, which is what watertightness needs.
 
+use crate::watertight::shear_axes;
 use glam::Vec3A;
 use obvhs::triangle::Triangle;
 use wide::f32x8;
@@ -74,19 +75,7 @@ impl PacketRay {
     /// zero).
     #[inline(always)]
     pub fn new(origin: Vec3A, direction: Vec3A) -> Self {
-        let a = direction.abs();
-        let kz = if a.x > a.y {
-            if a.x > a.z { 0 } else { 2 }
-        } else if a.y > a.z {
-            1
-        } else {
-            2
-        };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        if direction[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let [kx, ky, kz] = shear_axes(direction);
         let dz = direction[kz];
         Self {
             origin: [

@@ -27,25 +27,33 @@ pub struct ShearedRay {
     row_z: Vec3A,
 }
 
+/// Woop et al.'s axis permutation for a ray along `direction`: (kx, ky, kz), with kz the
+/// axis of the direction's largest component, and kx and ky swapped when that component is
+/// negative, so that the winding is kept.
+#[inline(always)]
+pub fn shear_axes(direction: Vec3A) -> [usize; 3] {
+    let a = direction.abs();
+    let kz = if a.x > a.y {
+        if a.x > a.z { 0 } else { 2 }
+    } else if a.y > a.z {
+        1
+    } else {
+        2
+    };
+    let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+    if direction[kz] < 0.0 {
+        [ky, kx, kz]
+    } else {
+        [kx, ky, kz]
+    }
+}
+
 impl ShearedRay {
     /// Prepares the ray from `origin` along `direction` (need not be normalised, must not
     /// be zero).
     #[inline(always)]
     pub fn new(origin: Vec3A, direction: Vec3A) -> Self {
-        let a = direction.abs();
-        let kz = if a.x > a.y {
-            if a.x > a.z { 0 } else { 2 }
-        } else if a.y > a.z {
-            1
-        } else {
-            2
-        };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        // Keep the winding: swap when the dominant direction is negative.
-        if direction[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let [kx, ky, kz] = shear_axes(direction);
         let dz = direction[kz];
         let axis = |k: usize| Vec3A::AXES[k];
         Self {
