@@ -424,16 +424,10 @@ fn gather_leaf(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::lcg;
     use crate::watertight::ShearedRay;
     use obvhs::BvhBuildParams;
     use obvhs::bvh2::builder::build_bvh2;
-
-    fn lcg(state: &mut u64) -> f32 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-    }
 
     /// A soup of small random triangles in [-1, 1]³, the BVH over it, and the triangles
     /// in the BVH's order.

@@ -47,6 +47,8 @@ pub mod queue;
 pub mod rng;
 pub mod shade;
 pub mod surface;
+#[cfg(test)]
+mod test_support;
 pub mod texture;
 pub mod traversal_stack;
 pub mod triangle_packet;

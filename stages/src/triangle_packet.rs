@@ -185,23 +185,8 @@ impl PacketRay {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::{lcg, tri};
     use crate::watertight::ShearedRay;
-
-    fn tri(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> Triangle {
-        Triangle {
-            v0: Vec3A::from(a),
-            v1: Vec3A::from(b),
-            v2: Vec3A::from(c),
-        }
-    }
-
-    /// A small deterministic generator, so the comparison covers many configurations.
-    fn lcg(state: &mut u64) -> f32 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-    }
 
     #[test]
     fn every_lane_gives_the_scalar_tests_bits() {

@@ -107,14 +107,7 @@ impl ShearedRay {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn tri(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> Triangle {
-        Triangle {
-            v0: Vec3A::from(a),
-            v1: Vec3A::from(b),
-            v2: Vec3A::from(c),
-        }
-    }
+    use crate::test_support::tri;
 
     #[test]
     fn hits_inside_misses_outside_either_winding() {
