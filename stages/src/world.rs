@@ -215,18 +215,18 @@ impl World {
         // million-triangle mesh in 0.48-0.50 s against 0.57-0.65 s for `medium_build`, and
         // bvh8 traced it as fast or faster (shadow rays +10 %; BENCHMARKS.md, "wavepath's
         // own BVH8").
-        let mut params = match kind {
-            BvhKind::Bvh8 => BvhBuildParams::fast_build(),
+        let params = match kind {
+            BvhKind::Bvh8 => BvhBuildParams {
+                // bvh8 tests a leaf's (up to 8) triangles in one packet, so a triangle
+                // costs less against a node visit than obvhs's default of 3 assumes. 2 was
+                // the best of 0.5, 1, 2, 3 and 6 on both the Cornell box and the big mesh.
+                collapse_traversal_cost: 2.0,
+                // A leaf must fit one packet.
+                max_prims_per_leaf: crate::bvh8::LEAF_TRIANGLES as u32,
+                ..BvhBuildParams::fast_build()
+            },
             BvhKind::Cwbvh | BvhKind::Binary => BvhBuildParams::medium_build(),
         };
-        if kind == BvhKind::Bvh8 {
-            // bvh8 tests a leaf's (up to 8) triangles in one packet, so a triangle costs
-            // less against a node visit than obvhs's default of 3 assumes. 2 was the best
-            // of 0.5, 1, 2, 3 and 6 on both the Cornell box and the big mesh.
-            params.collapse_traversal_cost = 2.0;
-            // A leaf must fit one packet.
-            params.max_prims_per_leaf = crate::bvh8::LEAF_TRIANGLES as u32;
-        }
         let (accel, order) = match kind {
             BvhKind::Bvh8 => {
                 let binary = build_bvh2(&padded, params, &mut core);
@@ -312,20 +312,22 @@ impl World {
     /// ([`crate::watertight`]), so no ray slips between two of them.
     #[inline(always)]
     pub fn closest_hit(&self, origin: Vec3, direction: Vec3) -> (f32, u32) {
-        if let Accel::Bvh8(bvh) = &self.accel {
-            return bvh
-                .closest_hit(origin, direction, f32::INFINITY)
-                .unwrap_or((f32::INFINITY, NO_HIT));
-        }
-        let ray = traversal_ray(origin, direction, f32::INFINITY);
+        let q = || ObvhsQuery::new(&self.triangles, origin, direction, f32::INFINITY);
         let mut hit = RayHit::none();
-        let tris = &self.triangles;
-        let sheared = ShearedRay::new(ray.origin, ray.direction);
-        let test = |r: &Ray, id: usize| sheared.intersect(&tris[id], r.tmin, r.tmax);
         let found = match &self.accel {
-            Accel::Cwbvh(bvh) => bvh.ray_traverse(ray, &mut hit, test),
-            Accel::Bvh8(_) => unreachable!("traversed above"),
-            Accel::Binary(bvh) => bvh.ray_traverse(ray, &mut hit, test),
+            Accel::Bvh8(bvh) => {
+                return bvh
+                    .closest_hit(origin, direction, f32::INFINITY)
+                    .unwrap_or((f32::INFINITY, NO_HIT));
+            }
+            Accel::Cwbvh(bvh) => {
+                let q = q();
+                bvh.ray_traverse(q.ray, &mut hit, q.test())
+            }
+            Accel::Binary(bvh) => {
+                let q = q();
+                bvh.ray_traverse(q.ray, &mut hit, q.test())
+            }
         };
         if found {
             (hit.t - TRAVERSAL_BACKOFF, hit.primitive_id)
@@ -338,18 +340,44 @@ impl World {
     /// `distance`.
     #[inline(always)]
     pub fn occluded(&self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
-        if let Accel::Bvh8(bvh) = &self.accel {
-            return bvh.occluded(origin, direction, distance);
+        let q = || ObvhsQuery::new(&self.triangles, origin, direction, distance);
+        match &self.accel {
+            Accel::Bvh8(bvh) => bvh.occluded(origin, direction, distance),
+            Accel::Cwbvh(bvh) => {
+                let q = q();
+                !bvh.ray_traverse_miss(q.ray, q.test())
+            }
+            Accel::Binary(bvh) => {
+                let q = q();
+                !bvh.ray_traverse_miss(q.ray, q.test())
+            }
         }
+    }
+}
+
+/// A ray as obvhs's traversals take it (started `TRAVERSAL_BACKOFF` behind its origin),
+/// with the watertight test they call for each candidate triangle.
+struct ObvhsQuery<'a> {
+    triangles: &'a [Triangle],
+    ray: Ray,
+    sheared: ShearedRay,
+}
+
+impl<'a> ObvhsQuery<'a> {
+    #[inline(always)]
+    fn new(triangles: &'a [Triangle], origin: Vec3, direction: Vec3, distance: f32) -> Self {
         let ray = traversal_ray(origin, direction, distance);
-        let tris = &self.triangles;
-        let sheared = ShearedRay::new(ray.origin, ray.direction);
-        let test = |r: &Ray, id: usize| sheared.intersect(&tris[id], r.tmin, r.tmax);
-        !match &self.accel {
-            Accel::Cwbvh(bvh) => bvh.ray_traverse_miss(ray, test),
-            Accel::Bvh8(_) => unreachable!("traversed above"),
-            Accel::Binary(bvh) => bvh.ray_traverse_miss(ray, test),
+        Self {
+            triangles,
+            ray,
+            sheared: ShearedRay::new(ray.origin, ray.direction),
         }
+    }
+
+    /// The triangle test obvhs's traversals call for each candidate triangle.
+    #[inline(always)]
+    fn test(&self) -> impl Fn(&Ray, usize) -> f32 + '_ {
+        |r: &Ray, id: usize| self.sheared.intersect(&self.triangles[id], r.tmin, r.tmax)
     }
 }
 
