@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Side-by-side run for BENCHMARKS.md: wavepath (mis, cosine, lecture) and Mitsuba 3 (llvm and
-# scalar variants, through ../shared/peers/mitsuba_render.py) render the reference Cornell
-# box at the same spp, interleaved round by round; every image is compared with the
-# 16384-spp reference. Prints one line per run and the medians.
+# Side-by-side run for BENCHMARKS.md: wavepath (mis with the independent and the Sobol
+# sampler, cosine, lecture) and Mitsuba 3 (llvm with its independent and its low-discrepancy
+# sampler, scalar, through ../shared/peers/mitsuba_render.py) render the reference Cornell
+# box at the same spp, interleaved round by round, seeded by the round; every image is
+# compared with the 16384-spp reference. Prints one line per run and the medians.
 # usage: benches/peers.sh [rounds] [spp] [threads]
 # needs: a venv with mitsuba==3.9.1 at $MITSUBA_PYTHON (default ../.venv-mitsuba/bin/python),
 #        libLLVM 19 (see ../shared/peers/README.md).
@@ -20,13 +21,15 @@ relmse() { "$wp" compare "$1" "$ref/reference.exr" --json | python3 -c 'import j
 # The first llvm run compiles and caches Mitsuba's kernels: do it before timing.
 "$py" "$peers/mitsuba_render.py" "$ref" 16 "$tmp/warm.exr" --variant llvm_ad_rgb --threads "$threads" > /dev/null
 for round in $(seq "$rounds"); do
-  for est in mis cosine lecture; do
-    s=$("$wp" render scenes/cornell-box/scene.toml --spp "$spp" --threads "$threads" --estimator "$est" --out "$tmp/wp.exr" 2>/dev/null | tail -n 1 | python3 -c 'import json,sys; print(json.load(sys.stdin)["seconds"])')
-    echo "wavepath-$est $round $s $(relmse "$tmp/wp.exr")"
+  for config in mis:independent mis:sobol cosine:independent lecture:independent; do
+    est=${config%:*}; sampler=${config#*:}
+    s=$("$wp" render scenes/cornell-box/scene.toml --spp "$spp" --threads "$threads" --estimator "$est" --sampler "$sampler" --seed "$round" --out "$tmp/wp.exr" 2>/dev/null | tail -n 1 | python3 -c 'import json,sys; print(json.load(sys.stdin)["seconds"])')
+    echo "wavepath-$est-$sampler $round $s $(relmse "$tmp/wp.exr")"
   done
-  for variant in llvm_ad_rgb scalar_rgb; do
-    s=$("$py" "$peers/mitsuba_render.py" "$ref" "$spp" "$tmp/mi.exr" --variant "$variant" --threads "$threads" --seed "$round" | python3 -c 'import json,sys; print(json.load(sys.stdin)["render_s"])')
-    echo "mitsuba-$variant $round $s $(relmse "$tmp/mi.exr")"
+  for config in llvm_ad_rgb:independent llvm_ad_rgb:ldsampler scalar_rgb:independent; do
+    variant=${config%:*}; sampler=${config#*:}
+    s=$("$py" "$peers/mitsuba_render.py" "$ref" "$spp" "$tmp/mi.exr" --variant "$variant" --sampler "$sampler" --threads "$threads" --seed "$round" | python3 -c 'import json,sys; print(json.load(sys.stdin)["render_s"])')
+    echo "mitsuba-$variant-$sampler $round $s $(relmse "$tmp/mi.exr")"
   done
 done | tee "$tmp/runs.txt"
 python3 - "$tmp/runs.txt" "$spp" "$pixels" <<'PY'

@@ -46,6 +46,7 @@ pub mod policy;
 pub mod queue;
 pub mod rng;
 pub mod shade;
+pub mod sobol_pair;
 pub mod surface;
 #[cfg(test)]
 mod test_support;

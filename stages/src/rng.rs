@@ -11,11 +11,14 @@
 //!
 //! Two samplers share that interface. `independent` hashes (key, dimension). `sobol` draws
 //! the decisions that come in pairs (pixel jitter, point on the light, direction, …) as 2D
-//! points of an Owen-scrambled Sobol sequence (Burley, JCGT 2020, via the `sobol_burley`
-//! crate), indexed by the sample index and padded: each pair of dimensions of each pixel
+//! points of an Owen-scrambled Sobol sequence (Burley, JCGT 2020: the `sobol_burley`
+//! crate's sequence, its two dimensions computed without a loop by
+//! [`crate::sobol_pair`]), indexed by the sample index and padded: each pair of dimensions of each pixel
 //! has its own scramble and shuffle, seeded by a hash of (seed, pixel, pair). It is still
 //! a pure function of (seed, pixel, sample, dimension). The key says which sampler made it
 //! (its top bit), so the kernels need no extra parameter.
+
+use crate::sobol_pair::sobol_pair;
 
 /// Multiplier that spreads consecutive dimension counters over the 64-bit space
 /// (2^64 / golden ratio, as in SplitMix64).
@@ -108,8 +111,7 @@ pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
     if key & SOBOL_FLAG != 0 && (key as u32) < SOBOL_SAMPLES {
         let (pair, component) = dim::sobol_pair(dim);
         debug_assert!(component == 0 && dim::sobol_pair(dim + 1) == (pair, 1));
-        let [u, v, _, _] = sobol_burley::sample_4d(key as u32, 0, sobol_scramble(key, pair));
-        return [u, v].map(below_one);
+        return sobol_pair(key as u32, sobol_scramble(key, pair)).map(below_one);
     }
     [uniform(key, dim), uniform(key, dim + 1)]
 }
@@ -131,11 +133,7 @@ fn below_one(u: f32) -> f32 {
 #[inline(always)]
 fn sobol(key: u64, dim: u32) -> f32 {
     let (pair, component) = dim::sobol_pair(dim);
-    below_one(sobol_burley::sample(
-        key as u32,
-        component,
-        sobol_scramble(key, pair),
-    ))
+    below_one(sobol_pair(key as u32, sobol_scramble(key, pair))[component as usize])
 }
 
 /// How a path's dimensions are laid out: the camera's first, then a fixed block per bounce.
