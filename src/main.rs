@@ -841,6 +841,10 @@ fn rays_command(args: RaysArgs) -> Result<()> {
             seconds.sort_by(f64::total_cmp);
             let (best, median) = (seconds[0], seconds[seconds.len() / 2]);
             let n = set.origins.len();
+            let bvh8_leaves = match &world.accel {
+                wavepath_stages::world::Accel::Bvh8(bvh) => Some(bvh.narrow_and_wide_leaves()),
+                _ => None,
+            };
             println!(
                 "{}",
                 serde_json::json!({
@@ -849,6 +853,7 @@ fn rays_command(args: RaysArgs) -> Result<()> {
                     "triangles": world.triangles.len(),
                     "build_s": world.build_time.as_secs_f64(),
                     "bvh": args.bvh.name(),
+                    "bvh8_leaves_4_and_8_lanes": bvh8_leaves,
                     "rays": set.name,
                     "query": set.query.name(),
                     "threads": threads,

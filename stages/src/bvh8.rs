@@ -1,11 +1,14 @@
 //! wavepath's own 8-wide BVH: uncompressed 8-child nodes tested against a ray with one
 //! 8-lane slab test, and leaves of up to eight triangles tested as one
-//! [`TrianglePacket`].
+//! [`TrianglePacket`] of 4 lanes (leaves of at most four triangles) or 8.
 //!
 //! It is built by collapsing obvhs's binary BVH (PLOC with reinsertion), the way Embree and
 //! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
 //! nodes below it until it has eight children, and each leaf of the binary BVH (at most
-//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet.
+//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet. A
+//! million-triangle mesh's leaves hold 2.8 triangles on average: in 4-lane packets of
+//! 160 bytes rather than 8-lane ones of 320 they take half the memory (Embree's BVH8 has
+//! 4-wide triangle blocks for the same reason).
 //! obvhs's compressed CWBVH (Ylitie et al. 2017) quantises boxes to 8 bits and decodes them
 //! on every visit, and tests its leaves' triangles one at a time; on a CPU with 8-wide
 //! vectors both cost more than they save (BENCHMARKS.md, "wavepath's own BVH8").
@@ -17,15 +20,18 @@
 //! closed mesh (`tests/watertight.rs`).
 
 use crate::traversal_stack::TraversalStack;
-use crate::triangle_packet::{LANES, PacketRay, TrianglePacket};
+use crate::triangle_packet::{PacketRay, TrianglePacket};
 use glam::{Vec3, Vec3A};
 use obvhs::bvh2::Bvh2;
 use obvhs::faststack::{FastStack, HeapStack};
 use obvhs::triangle::Triangle;
-use wide::f32x8;
+use wide::{f32x4, f32x8};
 
-/// The most triangles a leaf holds: one packet.
-pub const LEAF_TRIANGLES: usize = LANES;
+/// The most triangles a leaf holds: one 8-lane packet.
+pub const LEAF_TRIANGLES: usize = 8;
+
+/// The most triangles of a leaf stored as a 4-lane packet.
+const NARROW_TRIANGLES: usize = 4;
 
 /// Traversal stack entries kept in an array on the call stack (uninitialised, so its size
 /// costs nothing per ray); deeper trees (a traversal needs 7 entries per level) use a heap
@@ -33,10 +39,11 @@ pub const LEAF_TRIANGLES: usize = LANES;
 /// needs 78 entries. With 64, it took the heap stack and traced 20-30 % slower.
 const SMALL_STACK: usize = 256;
 
-/// A child slot's reference: an inner node's index, or [`LEAF`] | a packet's index, or
-/// [`EMPTY`].
+/// A child slot's reference: an inner node's index, or [`LEAF`] | a packet's index (with
+/// [`NARROW`] for a 4-lane one), or [`EMPTY`].
 type ChildRef = u32;
 const LEAF: ChildRef = 1 << 31;
+const NARROW: ChildRef = 1 << 30;
 const EMPTY: ChildRef = u32::MAX;
 
 /// 1 + 2γ₃ (γₙ = nε/(1 − nε), ε = 2⁻²⁴): Ize's bound on the slab test's relative rounding.
@@ -75,7 +82,10 @@ impl Node {
 #[derive(Clone, Debug)]
 pub struct Bvh8 {
     nodes: Vec<Node>,
-    packets: Vec<TrianglePacket>,
+    /// Leaves of more than [`NARROW_TRIANGLES`] triangles.
+    wide_packets: Vec<TrianglePacket<f32x8>>,
+    /// Leaves of at most [`NARROW_TRIANGLES`] triangles.
+    narrow_packets: Vec<TrianglePacket<f32x4>>,
     /// Stack entries a traversal may need: 7 per level, plus one. Each inner node visited
     /// takes one entry off (or continues with it) and pushes at most 8.
     stack_size: usize,
@@ -156,12 +166,17 @@ impl Bvh8 {
     /// triangle `i` is input triangle `order[i]`.
     pub fn from_bvh2(bvh2: &Bvh2, triangles: &[Triangle]) -> (Self, Vec<u32>) {
         // A binary tree of n nodes has (n + 1) / 2 leaves, each one packet here, and a wide
-        // node has at least two children. Reserving both up front saves the copies of
-        // growing them (a third of the collapse's time at a million triangles).
+        // node has at least two children. Reserving up front saves the copies of growing
+        // the arrays (a third of the collapse's time at a million triangles); the packet
+        // arrays are reserved for all leaves each, which costs address space but no
+        // memory, since pages no packet is written to are never touched.
         let leaves = bvh2.nodes.len().div_ceil(2);
         let mut nodes = Vec::with_capacity(leaves / 2 + 1);
         nodes.push(Node::empty());
-        let mut packets = Vec::with_capacity(leaves);
+        let mut packets = Packets {
+            wide: Vec::with_capacity(leaves),
+            narrow: Vec::with_capacity(leaves),
+        };
         let mut order = Vec::with_capacity(triangles.len());
         // (binary node to expand, wide node it fills, depth of that wide node)
         let mut work = vec![(0usize, 0usize, 0usize)];
@@ -170,7 +185,8 @@ impl Bvh8 {
             return (
                 Self {
                     nodes,
-                    packets,
+                    wide_packets: packets.wide,
+                    narrow_packets: packets.narrow,
                     stack_size: 1,
                 },
                 order,
@@ -178,9 +194,9 @@ impl Bvh8 {
         }
         if becomes_leaf(bvh2, 0) {
             // The whole scene is one leaf, under a root with one child.
-            let packet = gather_leaf(bvh2, 0, triangles, &mut order, &mut packets);
+            let leaf = gather_leaf(bvh2, 0, triangles, &mut order, &mut packets);
             let root = &bvh2.nodes[0].aabb;
-            nodes[0].set_child(0, root.min, root.max, LEAF | packet);
+            nodes[0].set_child(0, root.min, root.max, leaf);
             work.clear();
         }
         while let Some((binary, wide, depth)) = work.pop() {
@@ -189,7 +205,7 @@ impl Bvh8 {
             for (slot, &child) in children.iter().enumerate() {
                 let aabb = bvh2.nodes[child].aabb;
                 let reference = if becomes_leaf(bvh2, child) {
-                    LEAF | gather_leaf(bvh2, child, triangles, &mut order, &mut packets)
+                    gather_leaf(bvh2, child, triangles, &mut order, &mut packets)
                 } else {
                     nodes.push(Node::empty());
                     work.push((child, nodes.len() - 1, depth + 1));
@@ -202,7 +218,8 @@ impl Bvh8 {
         (
             Self {
                 nodes,
-                packets,
+                wide_packets: packets.wide,
+                narrow_packets: packets.narrow,
                 stack_size,
             },
             order,
@@ -258,7 +275,7 @@ impl Bvh8 {
         t_max: f32,
     ) -> Option<(f32, u32)> {
         let slab = SlabRay::new(origin, direction);
-        let ray = PacketRay::new(origin.into(), direction.into());
+        let ray = LeafRays::new(origin, direction);
         let mut best: Option<(f32, u32)> = None;
         let mut t_best = t_max;
         // The nearest child of the last node goes straight to `next` instead of through the
@@ -274,8 +291,7 @@ impl Bvh8 {
                 },
             };
             if child & LEAF != 0 {
-                let packet = &self.packets[(child & !LEAF) as usize];
-                if let Some(hit) = ray.closest(packet, 0.0, t_best) {
+                if let Some(hit) = self.leaf_closest(&ray, child, t_best) {
                     t_best = hit.0;
                     best = Some(hit);
                 }
@@ -298,7 +314,7 @@ impl Bvh8 {
         t_max: f32,
     ) -> bool {
         let slab = SlabRay::new(origin, direction);
-        let ray = PacketRay::new(origin.into(), direction.into());
+        let ray = LeafRays::new(origin, direction);
         // Any hit ends the query, so a node's leaves are tested as soon as the node is,
         // before any of its inner children is descended.
         stack.push(0);
@@ -310,7 +326,7 @@ impl Bvh8 {
                 hits &= hits - 1;
                 if child & LEAF == 0 {
                     stack.push(child);
-                } else if ray.any(&self.packets[(child & !LEAF) as usize], 0.0, t_max) {
+                } else if self.leaf_any(&ray, child, t_max) {
                     return true;
                 }
             }
@@ -318,9 +334,61 @@ impl Bvh8 {
         false
     }
 
+    /// The nearest hit within (0, `t_max`] among the triangles of leaf `leaf`.
+    #[inline(always)]
+    fn leaf_closest(&self, ray: &LeafRays, leaf: ChildRef, t_max: f32) -> Option<(f32, u32)> {
+        let index = (leaf & !(LEAF | NARROW)) as usize;
+        if leaf & NARROW != 0 {
+            ray.narrow.closest(&self.narrow_packets[index], 0.0, t_max)
+        } else {
+            ray.wide.closest(&self.wide_packets[index], 0.0, t_max)
+        }
+    }
+
+    /// Whether a triangle of leaf `leaf` lies within (0, `t_max`].
+    #[inline(always)]
+    fn leaf_any(&self, ray: &LeafRays, leaf: ChildRef, t_max: f32) -> bool {
+        let index = (leaf & !(LEAF | NARROW)) as usize;
+        if leaf & NARROW != 0 {
+            ray.narrow.any(&self.narrow_packets[index], 0.0, t_max)
+        } else {
+            ray.wide.any(&self.wide_packets[index], 0.0, t_max)
+        }
+    }
+
     /// Inner nodes and leaves, for the build summary.
     pub fn node_and_leaf_counts(&self) -> (usize, usize) {
-        (self.nodes.len(), self.packets.len())
+        (
+            self.nodes.len(),
+            self.narrow_packets.len() + self.wide_packets.len(),
+        )
+    }
+
+    /// Leaves stored as 4-lane and as 8-lane packets.
+    pub fn narrow_and_wide_leaves(&self) -> (usize, usize) {
+        (self.narrow_packets.len(), self.wide_packets.len())
+    }
+}
+
+/// The leaf packets of both widths while the tree is collapsed.
+struct Packets {
+    wide: Vec<TrianglePacket<f32x8>>,
+    narrow: Vec<TrianglePacket<f32x4>>,
+}
+
+/// The ray prepared once for each packet width.
+struct LeafRays {
+    wide: PacketRay<f32x8>,
+    narrow: PacketRay<f32x4>,
+}
+
+impl LeafRays {
+    #[inline(always)]
+    fn new(origin: Vec3, direction: Vec3) -> Self {
+        Self {
+            wide: PacketRay::new(origin.into(), direction.into()),
+            narrow: PacketRay::new(origin.into(), direction.into()),
+        }
     }
 }
 
@@ -396,15 +464,15 @@ fn widest_children(bvh2: &Bvh2, binary: usize) -> Vec<usize> {
     children
 }
 
-/// Appends the triangles of leaf `binary` of `bvh2` to `order` as one new packet; returns
-/// its index.
+/// Appends the triangles of leaf `binary` of `bvh2` to `order` as one new packet, 4 lanes
+/// wide if they fit; returns its child reference.
 fn gather_leaf(
     bvh2: &Bvh2,
     binary: usize,
     triangles: &[Triangle],
     order: &mut Vec<u32>,
-    packets: &mut Vec<TrianglePacket>,
-) -> u32 {
+    packets: &mut Packets,
+) -> ChildRef {
     let node = &bvh2.nodes[binary];
     debug_assert!(becomes_leaf(bvh2, binary));
     let first = order.len();
@@ -414,11 +482,18 @@ fn gather_leaf(
     for (member, &i) in members.iter_mut().zip(&order[first..]) {
         *member = triangles[i as usize];
     }
-    packets.push(TrianglePacket::new(
-        first as u32,
-        &members[..order.len() - first],
-    ));
-    (packets.len() - 1) as u32
+    let members = &members[..order.len() - first];
+    if members.len() <= NARROW_TRIANGLES {
+        packets
+            .narrow
+            .push(TrianglePacket::new(first as u32, members));
+        LEAF | NARROW | (packets.narrow.len() - 1) as u32
+    } else {
+        packets
+            .wide
+            .push(TrianglePacket::new(first as u32, members));
+        LEAF | (packets.wide.len() - 1) as u32
+    }
 }
 
 #[cfg(test)]
@@ -460,6 +535,11 @@ mod tests {
     #[test]
     fn both_stacks_find_the_brute_force_closest_hit_and_occlusion() {
         let (bvh, triangles) = soup(3000, 11);
+        let (narrow, wide) = bvh.narrow_and_wide_leaves();
+        assert!(
+            narrow > 0 && wide > 0,
+            "both packet widths are tested ({narrow} narrow, {wide} wide leaves)"
+        );
         let mut s = 5u64;
         for _ in 0..3000 {
             let origin = Vec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 1.5;
