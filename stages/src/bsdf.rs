@@ -71,6 +71,11 @@ pub struct BsdfSample {
     /// Whether the direction came from a delta (specular) lobe: no other strategy can
     /// sample it, so it takes no MIS weight and the next emitter hit counts in full.
     pub delta: bool,
+    /// η_t/η_i of the interface the direction refracts through (1 for a reflection). The
+    /// weight of a refraction holds 1/η², which is radiance scaling and not absorption, so
+    /// Russian roulette judges the throughput with the η² of every crossing multiplied back
+    /// in (pbrt-v4's `etaScale`).
+    pub eta: f32,
 }
 
 /// Bit masks naming the kinds of [`Bsdf`], so that a kernel can be compiled for the kinds a
@@ -252,6 +257,7 @@ impl Bsdf {
                     weight: reflectance,
                     pdf,
                     delta: false,
+                    eta: 1.0,
                 })
             }
             Bsdf::Mirror { reflectance } if has(K::KINDS, kinds::MIRROR) => Some(BsdfSample {
@@ -259,6 +265,7 @@ impl Bsdf {
                 weight: reflectance,
                 pdf: 1.0,
                 delta: true,
+                eta: 1.0,
             }),
             Bsdf::Dielectric { ior, transmission } if has(K::KINDS, kinds::DIELECTRIC) => {
                 sample_dielectric(wo, ior, transmission, u_lobe)
@@ -285,6 +292,7 @@ impl Bsdf {
                     weight: self.eval_among::<K>(wo, wi) / pdf,
                     pdf,
                     delta: false,
+                    eta: 1.0,
                 })
             }
             Bsdf::Conductor { reflectance, alpha } if has(K::KINDS, kinds::CONDUCTOR) => {
@@ -304,6 +312,7 @@ impl Bsdf {
                     weight,
                     pdf,
                     delta: false,
+                    eta: 1.0,
                 })
             }
             _ => None,
@@ -363,6 +372,7 @@ fn sample_dielectric(wo: Vec3, ior: f32, transmission: Vec3, u_lobe: f32) -> Opt
             weight: Vec3::ONE,
             pdf: reflectance,
             delta: true,
+            eta: 1.0,
         });
     }
     let sin2_t = (1.0 - cos_o * cos_o).max(0.0) / (eta * eta);
@@ -374,6 +384,7 @@ fn sample_dielectric(wo: Vec3, ior: f32, transmission: Vec3, u_lobe: f32) -> Opt
         weight: transmission / (eta * eta),
         pdf: 1.0 - reflectance,
         delta: true,
+        eta,
     })
 }
 

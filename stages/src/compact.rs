@@ -33,6 +33,7 @@ pub fn compact<E: Estimator>(
             paths.prev_pdf[read],
             paths.key[read],
             &mut paths.throughput[read],
+            paths.eta_scale[read],
         );
         if goes_on {
             if write != read {

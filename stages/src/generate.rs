@@ -67,6 +67,7 @@ pub fn camera_path(camera: &Camera, batch: &BatchSamples, slot: usize) -> PathIt
         origin: camera.origin(),
         direction: camera.direction(fx, fy),
         throughput: Vec3::ONE,
+        eta_scale: 1.0,
         prev_pdf: 0.0,
         key,
         slot: slot as u32,

@@ -80,6 +80,7 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
                 path.prev_pdf,
                 path.key,
                 &mut path.throughput,
+                path.eta_scale,
             );
             if !goes_on {
                 break;

@@ -97,19 +97,28 @@ impl PathPolicy {
         prev_pdf: f32,
         key: u64,
         throughput: &mut Vec3,
+        eta_scale: f32,
     ) -> bool {
         alive
             && !self.is_last_vertex(bounce)
             && !(self.stop_after_non_delta && prev_pdf != 0.0)
-            && (!self.roulette || survives_roulette::<E>(bounce, key, throughput))
+            && (!self.roulette || survives_roulette::<E>(bounce, key, throughput, eta_scale))
     }
 }
 
 /// Russian roulette for one path after vertex `bounce`: whether it survives, with the
-/// survivor's `throughput` divided by its survival probability.
+/// survivor's `throughput` divided by its survival probability. The estimator judges
+/// `throughput` × `eta_scale` (the path's η² from refractions): a path inside glass carries
+/// 1/η² of radiance scaling that it gets back on leaving, and without this it was killed
+/// 2.25 times as often there as outside.
 #[inline(always)]
-pub fn survives_roulette<E: Estimator>(bounce: u32, key: u64, throughput: &mut Vec3) -> bool {
-    let q = E::survival_probability(bounce, *throughput);
+pub fn survives_roulette<E: Estimator>(
+    bounce: u32,
+    key: u64,
+    throughput: &mut Vec3,
+    eta_scale: f32,
+) -> bool {
+    let q = E::survival_probability(bounce, *throughput * eta_scale);
     if q >= 1.0 {
         return true;
     }
@@ -147,8 +156,8 @@ mod tests {
             ..PathPolicy::default()
         };
         let mut throughput = Vec3::ONE;
-        assert!(whitted.goes_on::<Lecture>(0, true, 0.0, 1, &mut throughput));
-        assert!(!whitted.goes_on::<Lecture>(0, true, 0.3, 1, &mut throughput));
+        assert!(whitted.goes_on::<Lecture>(0, true, 0.0, 1, &mut throughput, 1.0));
+        assert!(!whitted.goes_on::<Lecture>(0, true, 0.3, 1, &mut throughput, 1.0));
         assert_eq!(throughput, Vec3::ONE, "no roulette, no reweighting");
     }
 }

@@ -117,6 +117,9 @@ soa_queue! {
         pub direction: Vec3,
         /// Product of BSDF · cos / pdf (and 1/P_RR) along the path so far.
         pub throughput: Vec3,
+        /// Product of η² over the refractions so far ([`crate::bsdf::BsdfSample::eta`]):
+        /// Russian roulette judges `throughput` × this, which refraction leaves unchanged.
+        pub eta_scale: f32,
         /// Density per solid angle of the BSDF sample that chose the current ray (0 after a
         /// delta bounce or for a camera ray): MIS weighs an emitter the ray hits with it.
         pub prev_pdf: f32,
@@ -196,6 +199,6 @@ mod tests {
     fn item_bytes_count_every_array() {
         assert_eq!(HitQueue::ITEM_BYTES, 8);
         assert_eq!(ShadowQueue::ITEM_BYTES, 12 + 12 + 4 + 12 + 4);
-        assert_eq!(PathQueue::ITEM_BYTES, 3 * 12 + 4 + 8 + 4 + 1);
+        assert_eq!(PathQueue::ITEM_BYTES, 3 * 12 + 4 + 4 + 8 + 4 + 1);
     }
 }

@@ -298,6 +298,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
             weight,
             pdf: UNIFORM_HEMISPHERE_PDF,
             delta: false,
+            eta: 1.0,
         })
     } else {
         bsdf.sample_among::<F>(wo, u, uniform(key, d(dim::LOBE)))
@@ -318,6 +319,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
         }
     }
     path.throughput = throughput * sample.weight;
+    path.eta_scale *= sample.eta * sample.eta;
     path.prev_pdf = if sample.delta { 0.0 } else { sample.pdf };
     path.origin = offset_origin(&hit, geometric, next);
     path.direction = next;
