@@ -842,7 +842,9 @@ fn rays_command(args: RaysArgs) -> Result<()> {
             let (best, median) = (seconds[0], seconds[seconds.len() / 2]);
             let n = set.origins.len();
             let bvh8_leaves = match &world.accel {
-                wavepath_stages::world::Accel::Bvh8(bvh) => Some(bvh.narrow_and_wide_leaves()),
+                wavepath_stages::world::Accel::Bvh8(bvh) => {
+                    Some(bvh.leaves_of_one_and_two_packets())
+                }
                 _ => None,
             };
             println!(
@@ -853,7 +855,7 @@ fn rays_command(args: RaysArgs) -> Result<()> {
                     "triangles": world.triangles.len(),
                     "build_s": world.build_time.as_secs_f64(),
                     "bvh": args.bvh.name(),
-                    "bvh8_leaves_4_and_8_lanes": bvh8_leaves,
+                    "bvh8_leaves_of_1_and_2_packets": bvh8_leaves,
                     "rays": set.name,
                     "query": set.query.name(),
                     "threads": threads,

@@ -1,14 +1,16 @@
 //! wavepath's own 8-wide BVH: uncompressed 8-child nodes tested against a ray with one
-//! 8-lane slab test, and leaves of up to eight triangles tested as one
-//! [`TrianglePacket`] of 4 lanes (leaves of at most four triangles) or 8.
+//! 8-lane slab test, and leaves of up to eight triangles tested as one or two 4-lane
+//! [`TrianglePacket`]s.
 //!
 //! It is built by collapsing obvhs's binary BVH (PLOC with reinsertion), the way Embree and
 //! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
 //! nodes below it until it has eight children, and each leaf of the binary BVH (at most
-//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet. A
-//! million-triangle mesh's leaves hold 2.8 triangles on average: in 4-lane packets of
-//! 160 bytes rather than 8-lane ones of 320 they take half the memory (Embree's BVH8 has
-//! 4-wide triangle blocks for the same reason).
+//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet, or two
+//! for more than four triangles. A million-triangle mesh's leaves hold 2.8 triangles on
+//! average: in 4-lane packets of 160 bytes rather than 8-lane ones of 320 they take half the
+//! memory (Embree's BVH8 has 4-wide triangle blocks for the same reason). Only one packet
+//! width is compiled: with both, every specialised kernel's inlined traversal held two leaf
+//! tests, and the release test build took 17½ minutes instead of 11½.
 //! obvhs's compressed CWBVH (Ylitie et al. 2017) quantises boxes to 8 bits and decodes them
 //! on every visit, and tests its leaves' triangles one at a time; on a CPU with 8-wide
 //! vectors both cost more than they save (BENCHMARKS.md, "wavepath's own BVH8").
@@ -27,11 +29,11 @@ use obvhs::faststack::{FastStack, HeapStack};
 use obvhs::triangle::Triangle;
 use wide::{f32x4, f32x8};
 
-/// The most triangles a leaf holds: one 8-lane packet.
-pub const LEAF_TRIANGLES: usize = 8;
+/// The most triangles a leaf holds: two packets.
+pub const LEAF_TRIANGLES: usize = 2 * PACKET_TRIANGLES;
 
-/// The most triangles of a leaf stored as a 4-lane packet.
-const NARROW_TRIANGLES: usize = 4;
+/// Triangles per packet.
+const PACKET_TRIANGLES: usize = 4;
 
 /// Traversal stack entries kept in an array on the call stack (uninitialised, so its size
 /// costs nothing per ray); deeper trees (a traversal needs 7 entries per level) use a heap
@@ -39,11 +41,11 @@ const NARROW_TRIANGLES: usize = 4;
 /// needs 78 entries. With 64, it took the heap stack and traced 20-30 % slower.
 const SMALL_STACK: usize = 256;
 
-/// A child slot's reference: an inner node's index, or [`LEAF`] | a packet's index (with
-/// [`NARROW`] for a 4-lane one), or [`EMPTY`].
+/// A child slot's reference: an inner node's index, or [`LEAF`] | its first packet's index
+/// (with [`TWO_PACKETS`] when the next packet belongs to it too), or [`EMPTY`].
 type ChildRef = u32;
 const LEAF: ChildRef = 1 << 31;
-const NARROW: ChildRef = 1 << 30;
+const TWO_PACKETS: ChildRef = 1 << 30;
 const EMPTY: ChildRef = u32::MAX;
 
 /// 1 + 2γ₃ (γₙ = nε/(1 − nε), ε = 2⁻²⁴): Ize's bound on the slab test's relative rounding.
@@ -82,10 +84,9 @@ impl Node {
 #[derive(Clone, Debug)]
 pub struct Bvh8 {
     nodes: Vec<Node>,
-    /// Leaves of more than [`NARROW_TRIANGLES`] triangles.
-    wide_packets: Vec<TrianglePacket<f32x8>>,
-    /// Leaves of at most [`NARROW_TRIANGLES`] triangles.
-    narrow_packets: Vec<TrianglePacket<f32x4>>,
+    packets: Vec<TrianglePacket<f32x4>>,
+    /// Leaves of one packet and of two.
+    leaves: (usize, usize),
     /// Stack entries a traversal may need: 7 per level, plus one. Each inner node visited
     /// takes one entry off (or continues with it) and pushes at most 8.
     stack_size: usize,
@@ -167,15 +168,13 @@ impl Bvh8 {
     pub fn from_bvh2(bvh2: &Bvh2, triangles: &[Triangle]) -> (Self, Vec<u32>) {
         // A binary tree of n nodes has (n + 1) / 2 leaves, each one packet here, and a wide
         // node has at least two children. Reserving up front saves the copies of growing
-        // the arrays (a third of the collapse's time at a million triangles); the packet
-        // arrays are reserved for all leaves each, which costs address space but no
-        // memory, since pages no packet is written to are never touched.
+        // the arrays (a third of the collapse's time at a million triangles).
         let leaves = bvh2.nodes.len().div_ceil(2);
         let mut nodes = Vec::with_capacity(leaves / 2 + 1);
         nodes.push(Node::empty());
         let mut packets = Packets {
-            wide: Vec::with_capacity(leaves),
-            narrow: Vec::with_capacity(leaves),
+            packets: Vec::with_capacity(leaves),
+            leaves: (0, 0),
         };
         let mut order = Vec::with_capacity(triangles.len());
         // (binary node to expand, wide node it fills, depth of that wide node)
@@ -185,8 +184,8 @@ impl Bvh8 {
             return (
                 Self {
                     nodes,
-                    wide_packets: packets.wide,
-                    narrow_packets: packets.narrow,
+                    packets: packets.packets,
+                    leaves: packets.leaves,
                     stack_size: 1,
                 },
                 order,
@@ -218,8 +217,8 @@ impl Bvh8 {
         (
             Self {
                 nodes,
-                wide_packets: packets.wide,
-                narrow_packets: packets.narrow,
+                packets: packets.packets,
+                leaves: packets.leaves,
                 stack_size,
             },
             order,
@@ -275,7 +274,7 @@ impl Bvh8 {
         t_max: f32,
     ) -> Option<(f32, u32)> {
         let slab = SlabRay::new(origin, direction);
-        let ray = LeafRays::new(origin, direction);
+        let ray = LeafRay::new(origin.into(), direction.into());
         let mut best: Option<(f32, u32)> = None;
         let mut t_best = t_max;
         // The nearest child of the last node goes straight to `next` instead of through the
@@ -314,7 +313,7 @@ impl Bvh8 {
         t_max: f32,
     ) -> bool {
         let slab = SlabRay::new(origin, direction);
-        let ray = LeafRays::new(origin, direction);
+        let ray = LeafRay::new(origin.into(), direction.into());
         // Any hit ends the query, so a node's leaves are tested as soon as the node is,
         // before any of its inner children is descended.
         stack.push(0);
@@ -334,63 +333,55 @@ impl Bvh8 {
         false
     }
 
+    /// The packets of leaf `leaf`: its first, and the next one if it has two.
+    #[inline(always)]
+    fn leaf_packets(&self, leaf: ChildRef) -> &[TrianglePacket<f32x4>] {
+        let first = (leaf & !(LEAF | TWO_PACKETS)) as usize;
+        let count = if leaf & TWO_PACKETS != 0 { 2 } else { 1 };
+        &self.packets[first..first + count]
+    }
+
     /// The nearest hit within (0, `t_max`] among the triangles of leaf `leaf`.
     #[inline(always)]
-    fn leaf_closest(&self, ray: &LeafRays, leaf: ChildRef, t_max: f32) -> Option<(f32, u32)> {
-        let index = (leaf & !(LEAF | NARROW)) as usize;
-        if leaf & NARROW != 0 {
-            ray.narrow.closest(&self.narrow_packets[index], 0.0, t_max)
-        } else {
-            ray.wide.closest(&self.wide_packets[index], 0.0, t_max)
+    fn leaf_closest(&self, ray: &LeafRay, leaf: ChildRef, t_max: f32) -> Option<(f32, u32)> {
+        let mut best = None;
+        let mut t_best = t_max;
+        for packet in self.leaf_packets(leaf) {
+            if let Some(hit) = ray.closest(packet, 0.0, t_best) {
+                t_best = hit.0;
+                best = Some(hit);
+            }
         }
+        best
     }
 
     /// Whether a triangle of leaf `leaf` lies within (0, `t_max`].
     #[inline(always)]
-    fn leaf_any(&self, ray: &LeafRays, leaf: ChildRef, t_max: f32) -> bool {
-        let index = (leaf & !(LEAF | NARROW)) as usize;
-        if leaf & NARROW != 0 {
-            ray.narrow.any(&self.narrow_packets[index], 0.0, t_max)
-        } else {
-            ray.wide.any(&self.wide_packets[index], 0.0, t_max)
-        }
+    fn leaf_any(&self, ray: &LeafRay, leaf: ChildRef, t_max: f32) -> bool {
+        self.leaf_packets(leaf)
+            .iter()
+            .any(|packet| ray.any(packet, 0.0, t_max))
     }
 
     /// Inner nodes and leaves, for the build summary.
     pub fn node_and_leaf_counts(&self) -> (usize, usize) {
-        (
-            self.nodes.len(),
-            self.narrow_packets.len() + self.wide_packets.len(),
-        )
+        (self.nodes.len(), self.leaves.0 + self.leaves.1)
     }
 
-    /// Leaves stored as 4-lane and as 8-lane packets.
-    pub fn narrow_and_wide_leaves(&self) -> (usize, usize) {
-        (self.narrow_packets.len(), self.wide_packets.len())
+    /// Leaves of one packet (up to 4 triangles) and of two (5 to 8).
+    pub fn leaves_of_one_and_two_packets(&self) -> (usize, usize) {
+        self.leaves
     }
 }
 
-/// The leaf packets of both widths while the tree is collapsed.
+/// The leaf packets while the tree is collapsed, and how many leaves have one and two.
 struct Packets {
-    wide: Vec<TrianglePacket<f32x8>>,
-    narrow: Vec<TrianglePacket<f32x4>>,
+    packets: Vec<TrianglePacket<f32x4>>,
+    leaves: (usize, usize),
 }
 
-/// The ray prepared once for each packet width.
-struct LeafRays {
-    wide: PacketRay<f32x8>,
-    narrow: PacketRay<f32x4>,
-}
-
-impl LeafRays {
-    #[inline(always)]
-    fn new(origin: Vec3, direction: Vec3) -> Self {
-        Self {
-            wide: PacketRay::new(origin.into(), direction.into()),
-            narrow: PacketRay::new(origin.into(), direction.into()),
-        }
-    }
-}
+/// The ray as the leaves' packet test needs it.
+type LeafRay = PacketRay<f32x4>;
 
 /// Returns the nearest of the children in `hits` and pushes the others so that the nearer
 /// are popped first.
@@ -464,8 +455,8 @@ fn widest_children(bvh2: &Bvh2, binary: usize) -> Vec<usize> {
     children
 }
 
-/// Appends the triangles of leaf `binary` of `bvh2` to `order` as one new packet, 4 lanes
-/// wide if they fit; returns its child reference.
+/// Appends the triangles of leaf `binary` of `bvh2` to `order` as one new packet, or two if
+/// they do not fit one; returns the leaf's child reference.
 fn gather_leaf(
     bvh2: &Bvh2,
     binary: usize,
@@ -483,16 +474,19 @@ fn gather_leaf(
         *member = triangles[i as usize];
     }
     let members = &members[..order.len() - first];
-    if members.len() <= NARROW_TRIANGLES {
+    let index = packets.packets.len() as u32;
+    for (k, chunk) in members.chunks(PACKET_TRIANGLES).enumerate() {
+        let chunk_first = (first + k * PACKET_TRIANGLES) as u32;
         packets
-            .narrow
-            .push(TrianglePacket::new(first as u32, members));
-        LEAF | NARROW | (packets.narrow.len() - 1) as u32
+            .packets
+            .push(TrianglePacket::new(chunk_first, chunk));
+    }
+    if members.len() <= PACKET_TRIANGLES {
+        packets.leaves.0 += 1;
+        LEAF | index
     } else {
-        packets
-            .wide
-            .push(TrianglePacket::new(first as u32, members));
-        LEAF | (packets.wide.len() - 1) as u32
+        packets.leaves.1 += 1;
+        LEAF | TWO_PACKETS | index
     }
 }
 
@@ -535,10 +529,10 @@ mod tests {
     #[test]
     fn both_stacks_find_the_brute_force_closest_hit_and_occlusion() {
         let (bvh, triangles) = soup(3000, 11);
-        let (narrow, wide) = bvh.narrow_and_wide_leaves();
+        let (one, two) = bvh.leaves_of_one_and_two_packets();
         assert!(
-            narrow > 0 && wide > 0,
-            "both packet widths are tested ({narrow} narrow, {wide} wide leaves)"
+            one > 0 && two > 0,
+            "leaves of one and of two packets are tested ({one} and {two})"
         );
         let mut s = 5u64;
         for _ in 0..3000 {
