@@ -391,7 +391,7 @@ enum PipelineArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum BvhArg {
-    /// wavepath's own 8-wide BVH: 8-lane node tests, leaves of up to 8 triangles tested at once.
+    /// wavepath's own 8-wide BVH: 8-lane node tests, leaves of up to 8 triangles in 4-lane packets.
     Bvh8,
     /// obvhs's compressed 8-wide BVH, one triangle test at a time.
     #[value(alias = "wide")]

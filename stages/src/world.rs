@@ -78,8 +78,8 @@ pub struct SceneInput {
 /// Which BVH layout the intersect and occlude stages traverse.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum BvhKind {
-    /// wavepath's own 8-wide BVH with 8-lane node tests and 8-triangle packet leaves
-    /// ([`crate::bvh8`]).
+    /// wavepath's own 8-wide BVH with 8-lane node tests and leaves of up to 8 triangles
+    /// in 4-lane packets ([`crate::bvh8`]).
     #[default]
     Bvh8,
     /// obvhs's compressed 8-wide BVH (Ylitie et al. 2017), traversed with SIMD node tests and
@@ -217,11 +217,11 @@ impl World {
         // own BVH8").
         let params = match kind {
             BvhKind::Bvh8 => BvhBuildParams {
-                // bvh8 tests a leaf's (up to 8) triangles in one packet, so a triangle
+                // bvh8 tests a leaf's (up to 8) triangles in one or two packets, so a triangle
                 // costs less against a node visit than obvhs's default of 3 assumes. 2 was
                 // the best of 0.5, 1, 2, 3 and 6 on both the Cornell box and the big mesh.
                 collapse_traversal_cost: 2.0,
-                // A leaf must fit one packet.
+                // A leaf must fit two packets.
                 max_prims_per_leaf: crate::bvh8::LEAF_TRIANGLES as u32,
                 ..BvhBuildParams::fast_build()
             },
