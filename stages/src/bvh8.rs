@@ -85,8 +85,6 @@ impl Node {
 pub struct Bvh8 {
     nodes: Vec<Node>,
     packets: Vec<TrianglePacket<f32x4>>,
-    /// Leaves of one packet and of two.
-    leaves: (usize, usize),
     /// Stack entries a traversal may need: 7 per level, plus one. Each inner node visited
     /// takes one entry off (or continues with it) and pushes at most 8.
     stack_size: usize,
@@ -172,10 +170,7 @@ impl Bvh8 {
         let leaves = bvh2.nodes.len().div_ceil(2);
         let mut nodes = Vec::with_capacity(leaves / 2 + 1);
         nodes.push(Node::empty());
-        let mut packets = Packets {
-            packets: Vec::with_capacity(leaves),
-            leaves: (0, 0),
-        };
+        let mut packets = Vec::with_capacity(leaves);
         let mut order = Vec::with_capacity(triangles.len());
         // (binary node to expand, wide node it fills, depth of that wide node)
         let mut work = vec![(0usize, 0usize, 0usize)];
@@ -184,8 +179,7 @@ impl Bvh8 {
             return (
                 Self {
                     nodes,
-                    packets: packets.packets,
-                    leaves: packets.leaves,
+                    packets,
                     stack_size: 1,
                 },
                 order,
@@ -217,8 +211,7 @@ impl Bvh8 {
         (
             Self {
                 nodes,
-                packets: packets.packets,
-                leaves: packets.leaves,
+                packets,
                 stack_size,
             },
             order,
@@ -365,19 +358,25 @@ impl Bvh8 {
 
     /// Inner nodes and leaves, for the build summary.
     pub fn node_and_leaf_counts(&self) -> (usize, usize) {
-        (self.nodes.len(), self.leaves.0 + self.leaves.1)
+        let (one, two) = self.leaves_of_one_and_two_packets();
+        (self.nodes.len(), one + two)
     }
 
-    /// Leaves of one packet (up to 4 triangles) and of two (5 to 8).
+    /// Leaves of one packet (up to 4 triangles) and of two (5 to 8), counted from the
+    /// nodes' child references.
     pub fn leaves_of_one_and_two_packets(&self) -> (usize, usize) {
-        self.leaves
+        let leaves = self.nodes.iter().flat_map(|node| node.children);
+        let leaves = leaves.filter(|&child| child != EMPTY && child & LEAF != 0);
+        let (mut one, mut two) = (0, 0);
+        for leaf in leaves {
+            if leaf & TWO_PACKETS != 0 {
+                two += 1;
+            } else {
+                one += 1;
+            }
+        }
+        (one, two)
     }
-}
-
-/// The leaf packets while the tree is collapsed, and how many leaves have one and two.
-struct Packets {
-    packets: Vec<TrianglePacket<f32x4>>,
-    leaves: (usize, usize),
 }
 
 /// The ray as the leaves' packet test needs it.
@@ -462,7 +461,7 @@ fn gather_leaf(
     binary: usize,
     triangles: &[Triangle],
     order: &mut Vec<u32>,
-    packets: &mut Packets,
+    packets: &mut Vec<TrianglePacket<f32x4>>,
 ) -> ChildRef {
     let node = &bvh2.nodes[binary];
     debug_assert!(becomes_leaf(bvh2, binary));
@@ -474,18 +473,14 @@ fn gather_leaf(
         *member = triangles[i as usize];
     }
     let members = &members[..order.len() - first];
-    let index = packets.packets.len() as u32;
+    let index = packets.len() as u32;
     for (k, chunk) in members.chunks(PACKET_TRIANGLES).enumerate() {
         let chunk_first = (first + k * PACKET_TRIANGLES) as u32;
-        packets
-            .packets
-            .push(TrianglePacket::new(chunk_first, chunk));
+        packets.push(TrianglePacket::new(chunk_first, chunk));
     }
     if members.len() <= PACKET_TRIANGLES {
-        packets.leaves.0 += 1;
         LEAF | index
     } else {
-        packets.leaves.1 += 1;
         LEAF | TWO_PACKETS | index
     }
 }

@@ -118,8 +118,9 @@ pub const MAX_VERTICES: u32 = 1 << 16;
 
 /// Throughput-based roulette: survive with probability min(max throughput, 1), as pbrt-v4
 /// does; the caller passes the throughput with the path's refraction η² multiplied back in
-/// ([`crate::policy::survives_roulette`]). Survivors' throughput is divided by it, so it stays near 1 and the second moment
-/// of a path's weight shrinks by ρ per bounce: finite variance for any albedo ρ < 1.
+/// ([`crate::policy::survives_roulette`]). Survivors' throughput is divided by it, so it
+/// stays near 1 and the second moment of a path's weight shrinks by ρ per bounce: finite
+/// variance for any albedo ρ < 1.
 ///
 /// A cap below 1 (wavepath had 0.95, and Mitsuba 3 uses 0.95) makes the variance infinite
 /// once ρ > √cap: each bounce then multiplies the second moment by ρ²/cap > 1

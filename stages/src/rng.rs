@@ -13,8 +13,8 @@
 //! the decisions that come in pairs (pixel jitter, point on the light, direction, …) as 2D
 //! points of an Owen-scrambled Sobol sequence (Burley, JCGT 2020: the `sobol_burley`
 //! crate's sequence, its two dimensions computed without a loop by
-//! [`crate::sobol_pair`]), indexed by the sample index and padded: each pair of dimensions of each pixel
-//! has its own scramble and shuffle, seeded by a hash of (seed, pixel, pair). It is still
+//! [`crate::sobol_pair`]), indexed by the sample index and padded: each pair of dimensions
+//! of each pixel has its own scramble and shuffle, seeded by a hash of (seed, pixel, pair). It is still
 //! a pure function of (seed, pixel, sample, dimension). The key says which sampler made it
 //! (its top bit), so the kernels need no extra parameter.
 
