@@ -38,6 +38,7 @@ pub mod features;
 pub mod film;
 pub mod generate;
 pub mod intersect;
+pub mod lambertian_nee;
 pub mod lights;
 pub mod megakernel;
 pub mod microfacet;
@@ -46,6 +47,7 @@ pub mod policy;
 pub mod queue;
 pub mod rng;
 pub mod shade;
+pub mod sincos;
 pub mod sobol_pair;
 pub mod surface;
 #[cfg(test)]

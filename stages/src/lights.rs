@@ -113,6 +113,27 @@ impl Lights {
         &self.triangles
     }
 
+    /// The emitting triangle that `u_select` picks, in proportion to power.
+    ///
+    /// # Panics
+    /// If there are no emitters; the world refuses such scenes.
+    #[inline(always)]
+    pub fn select(&self, u_select: f32) -> usize {
+        // One emitter needs no selection; one well-predicted test per sample skips the walk.
+        if self.triangles.len() == 1 {
+            0
+        } else {
+            self.cdf
+                .partition_point(|&c| c <= u_select)
+                .min(self.triangles.len() - 1)
+        }
+    }
+
+    /// Σ luminance(Le) · area over all emitting triangles ([`Self::area_pdf`]'s denominator).
+    pub fn total_power(&self) -> f32 {
+        self.total_power
+    }
+
     /// A point on the emitters: triangle chosen by `u_select` in proportion to power, point
     /// uniform on it by `u_point`, with its density per unit area.
     ///
@@ -120,15 +141,7 @@ impl Lights {
     /// If there are no emitters; the world refuses such scenes.
     #[inline(always)]
     pub fn sample(&self, u_select: f32, u_point: Vec2) -> LightSample {
-        // One emitter needs no selection; one well-predicted test per sample skips the walk.
-        let index = if self.triangles.len() == 1 {
-            0
-        } else {
-            self.cdf
-                .partition_point(|&c| c <= u_select)
-                .min(self.triangles.len() - 1)
-        };
-        let light = &self.triangles[index];
+        let light = &self.triangles[self.select(u_select)];
         let b = uniform_triangle(u_point);
         let point = point_from_barycentric(light.vertices, b.x, b.y);
         LightSample {

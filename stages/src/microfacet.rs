@@ -3,6 +3,7 @@
 //!
 //! Directions are in the local shading frame (z = normal), on the z ≥ 0 side.
 
+use crate::sincos::sin_cos_turns;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -55,7 +56,7 @@ pub fn sample_visible_normal(wo: Vec3, alpha: f32, u: Vec2) -> Vec3 {
     let t2 = vh.cross(t1);
     // A point on the projected disk, warped towards the visible half.
     let r = u.x.sqrt();
-    let (sin_phi, cos_phi) = (2.0 * PI * u.y).sin_cos();
+    let (sin_phi, cos_phi) = sin_cos_turns(u.y);
     let p1 = r * cos_phi;
     let s = 0.5 * (1.0 + vh.z);
     let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sin_phi;

@@ -26,6 +26,7 @@
 use crate::bsdf::{Bsdf, BsdfSample, kinds};
 use crate::estimator::{Estimator, power_heuristic};
 use crate::features::FeatureSet;
+use crate::lambertian_nee::{NeeBatch, NeeJob};
 use crate::policy::Depth;
 use crate::queue::{
     EscapedItem, EscapedQueue, HitQueue, PathItem, PathQueue, ShadowItem, ShadowQueue,
@@ -74,12 +75,29 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     let mut counts = ShadeCounts::default();
     // Under the general kernel a scene without an environment has no escape queue.
     let queue_escaped = F::ENVIRONMENT && world.environment.is_some();
+    // With only diffuse materials and triangle lights, NEE runs eight vertices at a time
+    // ([`crate::lambertian_nee`]).
+    let mut nee_batch =
+        (E::NEE && F::KINDS == kinds::LAMBERTIAN && !F::ENVIRONMENT).then(NeeBatch::new);
+    let mis = E::MIS && !depth.last;
+    let light_share = 1.0 - world.environment_selection;
     for i in 0..paths.len() {
         let mut path = paths.get(i);
         let slot = path.slot;
         let (triangle, t) = (hits.triangle[i], hits.t[i]);
         let gathered = &mut radiance[slot as usize];
-        let vertex = shade_vertex::<E, F>(world, depth, &mut path, gathered, triangle, t);
+        let vertex = shade_vertex_with::<E, F>(
+            world,
+            depth,
+            &mut path,
+            gathered,
+            triangle,
+            t,
+            nee_batch.as_mut(),
+        );
+        if let Some(batch) = nee_batch.as_mut().filter(|b| b.is_full()) {
+            batch.flush(&world.lights, mis, light_share, shadows);
+        }
         paths.set(i, path);
         counts.missed += usize::from(vertex.missed);
         counts.texture_lookups += usize::from(vertex.texture_lookup);
@@ -90,6 +108,9 @@ pub fn shade<E: Estimator, F: FeatureSet>(
         if let Some(shadow) = vertex.shadow {
             shadows.push(ShadowItem { slot, ..shadow });
         }
+    }
+    if let Some(batch) = nee_batch.as_mut() {
+        batch.flush(&world.lights, mis, light_share, shadows);
     }
     counts.shadow_rays = shadows.len();
     counts
@@ -124,6 +145,21 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     radiance: &mut Vec3,
     triangle: u32,
     t: f32,
+) -> Vertex {
+    shade_vertex_with::<E, F>(world, depth, path, radiance, triangle, t, None)
+}
+
+/// [`shade_vertex`], with the NEE of a Lambertian vertex lit by triangles handed to
+/// `nee_batch` (when given) instead of computed here: the batch computes the same shadow ray.
+#[inline(always)]
+fn shade_vertex_with<E: Estimator, F: FeatureSet>(
+    world: &World,
+    depth: Depth,
+    path: &mut PathItem,
+    radiance: &mut Vec3,
+    triangle: u32,
+    t: f32,
+    nee_batch: Option<&mut NeeBatch>,
 ) -> Vertex {
     let mut vertex = Vertex::default();
     let environment_selection = world.environment_selection;
@@ -215,7 +251,28 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     if E::NEE && !bsdf.is_delta_among::<F>() {
         let u_select = uniform(key, d(dim::LIGHT_SELECT));
         let u_point = Vec2::from(uniform2(key, d(dim::LIGHT_U)));
-        let light = if F::ENVIRONMENT && (u_select < environment_selection || lights.is_empty()) {
+        let deferred = match (nee_batch, bsdf) {
+            (Some(batch), Bsdf::Lambertian { reflectance }) if !F::ENVIRONMENT => {
+                batch.push(NeeJob {
+                    position: hit.position,
+                    error: hit.error,
+                    extent: hit.extent,
+                    geometric,
+                    normal,
+                    wo_z: wo.z,
+                    reflectance,
+                    throughput,
+                    light: lights.select(u_select.min(1.0 - f32::EPSILON)) as u32,
+                    u_point,
+                    slot: path.slot,
+                });
+                true
+            }
+            _ => false,
+        };
+        let light = if deferred {
+            None
+        } else if F::ENVIRONMENT && (u_select < environment_selection || lights.is_empty()) {
             world.environment.as_ref().map(|environment| {
                 let s = environment.sample(u_point);
                 LightPoint {

@@ -93,7 +93,7 @@ pub fn point_from_barycentric(v: [Vec3; 3], b1: f32, b2: f32) -> SurfacePoint {
 /// Bounding the step by the triangle's extent keeps it within the geometry's own scale,
 /// and dropping the floor leaves the error box to do the work near the origin
 /// (`tests/stress.rs`).
-const EXTENT_ULPS: f32 = 256.0;
+pub const EXTENT_ULPS: f32 = 256.0;
 
 /// `point` moved off its surface to the side of the unit normal `normal` that `towards`
 /// points into: out of its error box, then a margin of [`EXTENT_ULPS`] ulps of the

@@ -1,0 +1,490 @@
+//! Next-event estimation at diffuse vertices, eight at a time.
+//!
+//! Per vertex, NEE is a chain of dependent square roots and divisions (the point on the
+//! light, the direction to it, its density, the two offset ends of the shadow ray and their
+//! distance): about 190 cycles on the Cornell box, nearly half of the shade stage, spent
+//! mostly waiting on that chain, since a vertex's whole shade is too long for the CPU to
+//! overlap two of them. The wavefront has the vertices side by side, so in scenes whose
+//! materials are all Lambertian and whose lights are all triangles, the shade stage only
+//! collects each vertex's inputs ([`NeeJob`]) and this kernel runs the chain for eight
+//! vertices in the lanes of one set of registers.
+//!
+//! Every lane repeats the scalar code of [`crate::shade::shade_vertex`] operation for
+//! operation (the same products, sums and comparisons in the same order, no fused
+//! multiply-add), so the shadow rays, and the images, are bit-identical to the per-path loop's
+//! (`tests/pipelines.rs`). Shadow rays are queued in the order of the vertices, as the
+//! scalar code queues them.
+
+use crate::lights::{LightTriangle, Lights};
+use crate::queue::{ShadowItem, ShadowQueue};
+use crate::shade::SHADOW_EPSILON;
+use crate::surface::{EXTENT_ULPS, gamma};
+use glam::{Vec2, Vec3};
+use std::f32::consts::FRAC_1_PI;
+use wide::f32x8;
+
+/// Vertices collected before a pass of the kernel: eight batches of eight lanes, small
+/// enough to stay in the L1 cache.
+pub const CAPACITY: usize = 64;
+
+const LANES: usize = 8;
+
+/// What NEE needs from one diffuse vertex.
+#[derive(Clone, Copy, Debug)]
+pub struct NeeJob {
+    /// The shading point, its rounding-error bound and its triangle's extent
+    /// ([`crate::surface::SurfacePoint`]).
+    pub position: Vec3,
+    /// Per-coordinate bound on the position's rounding error.
+    pub error: Vec3,
+    /// The point's triangle's extent.
+    pub extent: f32,
+    /// The geometric normal on the side the ray arrived from.
+    pub geometric: Vec3,
+    /// The shading normal (the geometric one without vertex normals).
+    pub normal: Vec3,
+    /// cos θ of the outgoing direction in the shading frame.
+    pub wo_z: f32,
+    /// The Lambertian reflectance (after any texture).
+    pub reflectance: Vec3,
+    /// The path's throughput.
+    pub throughput: Vec3,
+    /// The emitting triangle chosen.
+    pub light: u32,
+    /// The uniform numbers that place the point on it.
+    pub u_point: Vec2,
+    /// The path's slot in the sample-radiance buffer.
+    pub slot: u32,
+}
+
+/// Eight lanes of a 3-vector, with the arithmetic of glam's `Vec3` (same order, same
+/// roundings).
+#[derive(Clone, Copy)]
+struct Lanes3 {
+    x: f32x8,
+    y: f32x8,
+    z: f32x8,
+}
+
+impl Lanes3 {
+    fn splat(v: Vec3) -> Self {
+        Self {
+            x: f32x8::splat(v.x),
+            y: f32x8::splat(v.y),
+            z: f32x8::splat(v.z),
+        }
+    }
+    fn add(self, o: Self) -> Self {
+        Self {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+    fn sub(self, o: Self) -> Self {
+        Self {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+    fn mul(self, o: Self) -> Self {
+        Self {
+            x: self.x * o.x,
+            y: self.y * o.y,
+            z: self.z * o.z,
+        }
+    }
+    fn scale(self, s: f32x8) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+    fn div(self, s: f32x8) -> Self {
+        Self {
+            x: self.x / s,
+            y: self.y / s,
+            z: self.z / s,
+        }
+    }
+    fn neg(self) -> Self {
+        Self {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+    fn abs(self) -> Self {
+        Self {
+            x: self.x.abs(),
+            y: self.y.abs(),
+            z: self.z.abs(),
+        }
+    }
+    fn max(self, o: Self) -> Self {
+        Self {
+            x: self.x.max(o.x),
+            y: self.y.max(o.y),
+            z: self.z.max(o.z),
+        }
+    }
+    fn dot(self, o: Self) -> f32x8 {
+        (self.x * o.x) + (self.y * o.y) + (self.z * o.z)
+    }
+    /// glam's `max_element`: `if a > b { a } else { b }`, NaNs and all.
+    fn max_element(self) -> f32x8 {
+        let max = |a: f32x8, b: f32x8| a.simd_gt(b).select(a, b);
+        max(max(self.x, self.y), self.z)
+    }
+    fn select(mask: f32x8, t: Self, f: Self) -> Self {
+        Self {
+            x: mask.select(t.x, f.x),
+            y: mask.select(t.y, f.y),
+            z: mask.select(t.z, f.z),
+        }
+    }
+    fn lane(&self, i: usize) -> Vec3 {
+        Vec3::new(
+            self.x.as_array()[i],
+            self.y.as_array()[i],
+            self.z.as_array()[i],
+        )
+    }
+}
+
+/// A surface point's lanes: [`crate::surface::SurfacePoint`] without the barycentrics.
+struct PointLanes {
+    position: Lanes3,
+    error: Lanes3,
+    extent: f32x8,
+}
+
+/// [`crate::surface::offset_origin`], lane by lane.
+fn offset_origin(point: &PointLanes, normal: Lanes3, towards: Lanes3) -> Lanes3 {
+    let n = Lanes3::select(
+        towards.dot(normal).simd_lt(f32x8::ZERO),
+        normal.neg(),
+        normal,
+    );
+    let magnitude = point
+        .position
+        .abs()
+        .max_element()
+        .max(point.error.max_element());
+    let scale = magnitude.min(point.extent);
+    let distance = normal.abs().dot(point.error) + f32x8::splat(EXTENT_ULPS * f32::EPSILON) * scale;
+    point.position.add(n.scale(distance))
+}
+
+/// Diffuse vertices waiting for NEE, structure-of-arrays in lane-sized groups.
+pub struct NeeBatch {
+    len: usize,
+    position: [[f32; CAPACITY]; 3],
+    error: [[f32; CAPACITY]; 3],
+    extent: [f32; CAPACITY],
+    geometric: [[f32; CAPACITY]; 3],
+    normal: [[f32; CAPACITY]; 3],
+    wo_z: [f32; CAPACITY],
+    reflectance: [[f32; CAPACITY]; 3],
+    throughput: [[f32; CAPACITY]; 3],
+    u_point: [[f32; CAPACITY]; 2],
+    light: [u32; CAPACITY],
+    slot: [u32; CAPACITY],
+}
+
+impl Default for NeeBatch {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl NeeBatch {
+    /// An empty batch.
+    pub fn new() -> Self {
+        Self {
+            len: 0,
+            position: [[0.0; CAPACITY]; 3],
+            error: [[0.0; CAPACITY]; 3],
+            extent: [0.0; CAPACITY],
+            geometric: [[0.0; CAPACITY]; 3],
+            normal: [[0.0; CAPACITY]; 3],
+            wo_z: [0.0; CAPACITY],
+            reflectance: [[0.0; CAPACITY]; 3],
+            throughput: [[0.0; CAPACITY]; 3],
+            u_point: [[0.0; CAPACITY]; 2],
+            light: [0; CAPACITY],
+            slot: [0; CAPACITY],
+        }
+    }
+
+    /// Whether the batch must be flushed before the next push.
+    #[inline(always)]
+    pub fn is_full(&self) -> bool {
+        self.len == CAPACITY
+    }
+
+    /// Adds a vertex (the batch must not be full).
+    #[inline(always)]
+    pub fn push(&mut self, job: NeeJob) {
+        let i = self.len;
+        for axis in 0..3 {
+            self.position[axis][i] = job.position[axis];
+            self.error[axis][i] = job.error[axis];
+            self.geometric[axis][i] = job.geometric[axis];
+            self.normal[axis][i] = job.normal[axis];
+            self.reflectance[axis][i] = job.reflectance[axis];
+            self.throughput[axis][i] = job.throughput[axis];
+        }
+        self.extent[i] = job.extent;
+        self.wo_z[i] = job.wo_z;
+        self.u_point[0][i] = job.u_point.x;
+        self.u_point[1][i] = job.u_point.y;
+        self.light[i] = job.light;
+        self.slot[i] = job.slot;
+        self.len = i + 1;
+    }
+
+    /// Computes every vertex's shadow ray, queues those worth tracing into `shadows` in the
+    /// vertices' order, and empties the batch. `mis` weighs each light sample against the
+    /// BSDF's density (the estimator's rule at this vertex); `light_share` is the share of
+    /// light samples that go to the triangles (1 without an environment).
+    pub fn flush(
+        &mut self,
+        lights: &Lights,
+        mis: bool,
+        light_share: f32,
+        shadows: &mut ShadowQueue,
+    ) {
+        for start in (0..self.len).step_by(LANES) {
+            self.run_lanes(start, lights, mis, light_share, shadows);
+        }
+        self.len = 0;
+    }
+
+    /// One group of up to eight vertices from `start`; lanes past the batch's end repeat
+    /// its last vertex and queue nothing.
+    #[inline(always)]
+    fn run_lanes(
+        &self,
+        start: usize,
+        lights: &Lights,
+        mis: bool,
+        light_share: f32,
+        shadows: &mut ShadowQueue,
+    ) {
+        let live = (self.len - start).min(LANES);
+        let lanes = |a: &[f32; CAPACITY]| {
+            let mut v = [0.0f32; LANES];
+            if live == LANES {
+                v.copy_from_slice(&a[start..start + LANES]);
+            } else {
+                for (lane, value) in v.iter_mut().enumerate() {
+                    *value = a[start + lane.min(live - 1)];
+                }
+            }
+            f32x8::from(v)
+        };
+        let lanes3 = |a: &[[f32; CAPACITY]; 3]| Lanes3 {
+            x: lanes(&a[0]),
+            y: lanes(&a[1]),
+            z: lanes(&a[2]),
+        };
+        let triangles = lights.triangles();
+        let chosen: [&LightTriangle; LANES] =
+            std::array::from_fn(|lane| &triangles[self.light[start + lane.min(live - 1)] as usize]);
+        let light_lanes = |field: fn(&LightTriangle) -> Vec3| {
+            let values: [Vec3; LANES] = std::array::from_fn(|lane| field(chosen[lane]));
+            Lanes3 {
+                x: f32x8::from(values.map(|v| v.x)),
+                y: f32x8::from(values.map(|v| v.y)),
+                z: f32x8::from(values.map(|v| v.z)),
+            }
+        };
+        let v0 = light_lanes(|t| t.vertices[0]);
+        let v1 = light_lanes(|t| t.vertices[1]);
+        let v2 = light_lanes(|t| t.vertices[2]);
+        let light_normal = light_lanes(|t| t.normal);
+        let emission = light_lanes(|t| t.emission);
+
+        // Lights::sample: uniform_triangle, point_from_barycentric, area_pdf.
+        let su = lanes(&self.u_point[0]).sqrt();
+        let b1 = lanes(&self.u_point[1]) * su;
+        let b2 = f32x8::ONE - su;
+        let e1 = v1.sub(v0);
+        let e2 = v2.sub(v0);
+        let d1 = e1.scale(b1);
+        let d2 = e2.scale(b2);
+        let light_position = v0.add(d1.add(d2));
+        let light_extent = e1.abs().max(e2.abs()).max(v2.sub(v1).abs()).max_element();
+        let light_point = PointLanes {
+            position: light_position,
+            error: light_position
+                .abs()
+                .scale(f32x8::splat(gamma(1)))
+                .add(d1.abs().add(d2.abs()).scale(f32x8::splat(gamma(5))))
+                .add(Lanes3::splat(Vec3::splat(gamma(16))).scale(light_extent)),
+            extent: light_extent,
+        };
+        let pdf_area = (f32x8::splat(0.2126) * emission.x
+            + f32x8::splat(0.7152) * emission.y
+            + f32x8::splat(0.0722) * emission.z)
+            / f32x8::splat(lights.total_power());
+
+        // The direction to the point and its density per solid angle.
+        let position = lanes3(&self.position);
+        let to_light = light_position.sub(position);
+        let distance_sq = to_light.dot(to_light);
+        let direction = to_light.div(distance_sq.sqrt());
+        let cos_theta_light = -light_normal.dot(direction);
+        let pdf = pdf_area * f32x8::splat(light_share) * distance_sq / cos_theta_light;
+        let geometric = lanes3(&self.geometric);
+        let mut worth = cos_theta_light.simd_gt(f32x8::ZERO)
+            & distance_sq.simd_gt(f32x8::ZERO)
+            & pdf.simd_gt(f32x8::ZERO)
+            & geometric.dot(direction).simd_gt(f32x8::ZERO);
+
+        // Bsdf::eval_among and pdf_among for a Lambertian reflector.
+        let wo_z = lanes(&self.wo_z);
+        let wi_z = direction.dot(lanes3(&self.normal));
+        let same_side = !(wo_z * wi_z).simd_le(f32x8::ZERO);
+        let cos = wi_z.abs();
+        let f_cos = Lanes3::select(
+            same_side,
+            lanes3(&self.reflectance).scale(f32x8::splat(FRAC_1_PI) * cos),
+            Lanes3::splat(Vec3::ZERO),
+        );
+        worth &= f_cos.max_element().simd_gt(f32x8::ZERO);
+        let weight = if mis {
+            // power_heuristic(pdf, bsdf_pdf).
+            let bsdf_pdf =
+                same_side.select(cos.max(f32x8::ZERO) * f32x8::splat(FRAC_1_PI), f32x8::ZERO);
+            let (a, b) = (pdf * pdf, bsdf_pdf * bsdf_pdf);
+            (a + b)
+                .simd_gt(f32x8::ZERO)
+                .select(a / (a + b), f32x8::ZERO)
+        } else {
+            f32x8::ONE
+        };
+        let contribution = lanes3(&self.throughput)
+            .mul(f_cos)
+            .mul(emission)
+            .scale(weight / pdf);
+        worth &= contribution.max_element().simd_gt(f32x8::ZERO);
+        let mut worth = worth.to_bitmask() & ((1u32 << live) - 1);
+        if worth == 0 {
+            return;
+        }
+
+        // Both ends leave their surfaces, as in the scalar code (pbrt's SpawnRayTo).
+        let shading_point = PointLanes {
+            position,
+            error: lanes3(&self.error),
+            extent: lanes(&self.extent),
+        };
+        let origin = offset_origin(&shading_point, geometric, direction);
+        let target = offset_origin(&light_point, light_normal, direction.neg());
+        let span = target.sub(origin);
+        let length = span.dot(span).sqrt();
+        let shadow_direction = span.div(length);
+        let distance = (length * f32x8::splat(1.0 - SHADOW_EPSILON)).to_array();
+        while worth != 0 {
+            let lane = worth.trailing_zeros() as usize;
+            worth &= worth - 1;
+            shadows.push(ShadowItem {
+                origin: origin.lane(lane),
+                direction: shadow_direction.lane(lane),
+                distance: distance[lane],
+                contribution: contribution.lane(lane),
+                slot: self.slot[start + lane],
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::lcg;
+
+    /// Two emitters over the plane z = 0: one facing it, one facing away.
+    fn lights() -> Lights {
+        let facing_down = LightTriangle {
+            vertices: [
+                Vec3::new(-1.0, -1.0, 2.0),
+                Vec3::new(-1.0, 1.0, 2.0),
+                Vec3::new(1.0, -1.0, 2.0),
+            ],
+            normal: Vec3::NEG_Z,
+            emission: Vec3::new(4.0, 3.0, 2.0),
+        };
+        let facing_up = LightTriangle {
+            normal: Vec3::Z,
+            ..facing_down
+        };
+        Lights::new(vec![facing_down, facing_up])
+    }
+
+    fn jobs(n: usize) -> Vec<NeeJob> {
+        let mut state = 7;
+        (0..n)
+            .map(|i| {
+                let mut r = || lcg(&mut state);
+                let position = Vec3::new(r(), r(), 0.0);
+                NeeJob {
+                    position,
+                    error: position.abs() * 1e-7,
+                    extent: 2.0,
+                    geometric: Vec3::Z,
+                    normal: Vec3::new(0.2 * r(), 0.2 * r(), 1.0).normalize(),
+                    wo_z: 0.5 + 0.5 * r(),
+                    reflectance: Vec3::splat(0.5 + 0.4 * r()),
+                    throughput: Vec3::splat(1.0 + r()),
+                    light: (i % 2) as u32,
+                    u_point: Vec2::new(0.5 + 0.5 * r(), 0.5 + 0.5 * r()),
+                    slot: i as u32,
+                }
+            })
+            .collect()
+    }
+
+    fn run(jobs: &[NeeJob], flush_every: usize, mis: bool) -> Vec<ShadowItem> {
+        let lights = lights();
+        let mut shadows = ShadowQueue::with_capacity(jobs.len());
+        let mut batch = NeeBatch::new();
+        for job in jobs {
+            batch.push(*job);
+            if batch.len == flush_every || batch.is_full() {
+                batch.flush(&lights, mis, 1.0, &mut shadows);
+            }
+        }
+        batch.flush(&lights, mis, 1.0, &mut shadows);
+        (0..shadows.len()).map(|i| shadows.get(i)).collect()
+    }
+
+    #[test]
+    fn lanes_are_independent_and_rays_keep_the_vertices_order() {
+        // 150 vertices: full groups, a partial group of 6, and batches flushed when full.
+        let jobs = jobs(150);
+        for mis in [false, true] {
+            let one_at_a_time = run(&jobs, 1, mis);
+            assert_eq!(run(&jobs, CAPACITY, mis), one_at_a_time);
+            assert_eq!(run(&jobs, 5, mis), one_at_a_time);
+            // Only the emitter facing the plane lights it.
+            assert_eq!(one_at_a_time.len(), 75);
+            assert!(one_at_a_time.windows(2).all(|w| w[0].slot < w[1].slot));
+            assert!(one_at_a_time.iter().all(|s| s.slot % 2 == 0));
+        }
+    }
+
+    #[test]
+    fn a_shadow_ray_runs_from_above_the_plane_to_just_below_the_light() {
+        for shadow in run(&jobs(40), CAPACITY, true) {
+            assert!(shadow.origin.z > 0.0 && shadow.direction.z > 0.0);
+            let end = shadow.origin + shadow.direction * shadow.distance;
+            assert!(end.z < 2.0 && end.z > 1.99, "{end}");
+            assert!(shadow.contribution.min_element() > 0.0);
+        }
+    }
+}
