@@ -15,10 +15,11 @@
 //! (`tests/pipelines.rs`). Shadow rays are queued in the order of the vertices, as the
 //! scalar code queues them.
 
+use crate::lanes3::{Lanes3, PointLanes, offset_origin};
 use crate::lights::{LightTriangle, Lights};
 use crate::queue::{ShadowItem, ShadowQueue};
 use crate::shade::SHADOW_EPSILON;
-use crate::surface::{EXTENT_ULPS, gamma};
+use crate::surface::gamma;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 use wide::f32x8;
@@ -55,127 +56,6 @@ pub struct NeeJob {
     pub u_point: Vec2,
     /// The path's slot in the sample-radiance buffer.
     pub slot: u32,
-}
-
-/// Eight lanes of a 3-vector, with the arithmetic of glam's `Vec3` (same order, same
-/// roundings).
-#[derive(Clone, Copy)]
-struct Lanes3 {
-    x: f32x8,
-    y: f32x8,
-    z: f32x8,
-}
-
-impl Lanes3 {
-    fn splat(v: Vec3) -> Self {
-        Self {
-            x: f32x8::splat(v.x),
-            y: f32x8::splat(v.y),
-            z: f32x8::splat(v.z),
-        }
-    }
-    fn add(self, o: Self) -> Self {
-        Self {
-            x: self.x + o.x,
-            y: self.y + o.y,
-            z: self.z + o.z,
-        }
-    }
-    fn sub(self, o: Self) -> Self {
-        Self {
-            x: self.x - o.x,
-            y: self.y - o.y,
-            z: self.z - o.z,
-        }
-    }
-    fn mul(self, o: Self) -> Self {
-        Self {
-            x: self.x * o.x,
-            y: self.y * o.y,
-            z: self.z * o.z,
-        }
-    }
-    fn scale(self, s: f32x8) -> Self {
-        Self {
-            x: self.x * s,
-            y: self.y * s,
-            z: self.z * s,
-        }
-    }
-    fn div(self, s: f32x8) -> Self {
-        Self {
-            x: self.x / s,
-            y: self.y / s,
-            z: self.z / s,
-        }
-    }
-    fn neg(self) -> Self {
-        Self {
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
-        }
-    }
-    fn abs(self) -> Self {
-        Self {
-            x: self.x.abs(),
-            y: self.y.abs(),
-            z: self.z.abs(),
-        }
-    }
-    fn max(self, o: Self) -> Self {
-        Self {
-            x: self.x.max(o.x),
-            y: self.y.max(o.y),
-            z: self.z.max(o.z),
-        }
-    }
-    fn dot(self, o: Self) -> f32x8 {
-        (self.x * o.x) + (self.y * o.y) + (self.z * o.z)
-    }
-    /// glam's `max_element`: `if a > b { a } else { b }`, NaNs and all.
-    fn max_element(self) -> f32x8 {
-        let max = |a: f32x8, b: f32x8| a.simd_gt(b).select(a, b);
-        max(max(self.x, self.y), self.z)
-    }
-    fn select(mask: f32x8, t: Self, f: Self) -> Self {
-        Self {
-            x: mask.select(t.x, f.x),
-            y: mask.select(t.y, f.y),
-            z: mask.select(t.z, f.z),
-        }
-    }
-    fn lane(&self, i: usize) -> Vec3 {
-        Vec3::new(
-            self.x.as_array()[i],
-            self.y.as_array()[i],
-            self.z.as_array()[i],
-        )
-    }
-}
-
-/// A surface point's lanes: [`crate::surface::SurfacePoint`] without the barycentrics.
-struct PointLanes {
-    position: Lanes3,
-    error: Lanes3,
-    extent: f32x8,
-}
-
-/// [`crate::surface::offset_origin`], lane by lane.
-fn offset_origin(point: &PointLanes, normal: Lanes3, towards: Lanes3) -> Lanes3 {
-    let n = Lanes3::select(
-        towards.dot(normal).simd_lt(f32x8::ZERO),
-        normal.neg(),
-        normal,
-    );
-    let magnitude = point
-        .position
-        .abs()
-        .max_element()
-        .max(point.error.max_element());
-    let scale = magnitude.min(point.extent);
-    let distance = normal.abs().dot(point.error) + f32x8::splat(EXTENT_ULPS * f32::EPSILON) * scale;
-    point.position.add(n.scale(distance))
 }
 
 /// Diffuse vertices waiting for NEE, structure-of-arrays in lane-sized groups.
@@ -294,14 +174,8 @@ impl NeeBatch {
         let triangles = lights.triangles();
         let chosen: [&LightTriangle; LANES] =
             std::array::from_fn(|lane| &triangles[self.light[start + lane.min(live - 1)] as usize]);
-        let light_lanes = |field: fn(&LightTriangle) -> Vec3| {
-            let values: [Vec3; LANES] = std::array::from_fn(|lane| field(chosen[lane]));
-            Lanes3 {
-                x: f32x8::from(values.map(|v| v.x)),
-                y: f32x8::from(values.map(|v| v.y)),
-                z: f32x8::from(values.map(|v| v.z)),
-            }
-        };
+        let light_lanes =
+            |field: fn(&LightTriangle) -> Vec3| Lanes3::from_fn(|lane| field(chosen[lane]));
         let v0 = light_lanes(|t| t.vertices[0]);
         let v1 = light_lanes(|t| t.vertices[1]);
         let v2 = light_lanes(|t| t.vertices[2]);

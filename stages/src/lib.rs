@@ -39,6 +39,7 @@ pub mod film;
 pub mod generate;
 pub mod intersect;
 pub mod lambertian_nee;
+pub mod lanes3;
 pub mod lights;
 pub mod megakernel;
 pub mod microfacet;

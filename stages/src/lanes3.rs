@@ -1,0 +1,171 @@
+//! glam's `Vec3` arithmetic over eight lanes, for the kernels that run eight vertices at
+//! once ([`crate::lambertian_nee`]): every operation rounds as glam's does, in the same
+//! order, so a lane's result is bit-identical to the scalar code's.
+
+use crate::surface::EXTENT_ULPS;
+use glam::Vec3;
+use wide::f32x8;
+
+/// Eight lanes of a 3-vector, with the arithmetic of glam's `Vec3` (same order, same
+/// roundings).
+#[derive(Clone, Copy)]
+pub struct Lanes3 {
+    /// The x coordinates.
+    pub x: f32x8,
+    /// The y coordinates.
+    pub y: f32x8,
+    /// The z coordinates.
+    pub z: f32x8,
+}
+
+impl Lanes3 {
+    /// Lane `i` holds `f(i)`.
+    #[inline(always)]
+    pub fn from_fn(f: impl Fn(usize) -> Vec3) -> Self {
+        let v: [Vec3; 8] = std::array::from_fn(f);
+        Self {
+            x: f32x8::from(v.map(|v| v.x)),
+            y: f32x8::from(v.map(|v| v.y)),
+            z: f32x8::from(v.map(|v| v.z)),
+        }
+    }
+
+    /// Every lane `v`.
+    #[inline(always)]
+    pub fn splat(v: Vec3) -> Self {
+        Self {
+            x: f32x8::splat(v.x),
+            y: f32x8::splat(v.y),
+            z: f32x8::splat(v.z),
+        }
+    }
+    /// Lane-wise `self + o`.
+    #[inline(always)]
+    pub fn add(self, o: Self) -> Self {
+        Self {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+    /// Lane-wise `self - o`.
+    #[inline(always)]
+    pub fn sub(self, o: Self) -> Self {
+        Self {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+    /// Lane-wise, component-wise `self * o`.
+    #[inline(always)]
+    pub fn mul(self, o: Self) -> Self {
+        Self {
+            x: self.x * o.x,
+            y: self.y * o.y,
+            z: self.z * o.z,
+        }
+    }
+    /// Each lane's vector times that lane's `s` (glam's `Vec3 * f32`).
+    #[inline(always)]
+    pub fn scale(self, s: f32x8) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+    /// Each lane's vector divided by that lane's `s` (glam's `Vec3 / f32`).
+    #[inline(always)]
+    pub fn div(self, s: f32x8) -> Self {
+        Self {
+            x: self.x / s,
+            y: self.y / s,
+            z: self.z / s,
+        }
+    }
+    /// Lane-wise `-self`.
+    #[inline(always)]
+    pub fn neg(self) -> Self {
+        Self {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+    /// Lane-wise component-wise absolute value.
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        Self {
+            x: self.x.abs(),
+            y: self.y.abs(),
+            z: self.z.abs(),
+        }
+    }
+    /// Lane-wise component-wise maximum (glam's `Vec3::max`, for values that are not NaN).
+    #[inline(always)]
+    pub fn max(self, o: Self) -> Self {
+        Self {
+            x: self.x.max(o.x),
+            y: self.y.max(o.y),
+            z: self.z.max(o.z),
+        }
+    }
+    /// Lane-wise dot product, summed as glam sums it: (x + y) + z.
+    #[inline(always)]
+    pub fn dot(self, o: Self) -> f32x8 {
+        (self.x * o.x) + (self.y * o.y) + (self.z * o.z)
+    }
+    /// glam's `max_element`: `if a > b { a } else { b }`, NaNs and all.
+    #[inline(always)]
+    pub fn max_element(self) -> f32x8 {
+        let max = |a: f32x8, b: f32x8| a.simd_gt(b).select(a, b);
+        max(max(self.x, self.y), self.z)
+    }
+    /// `t` in the lanes where `mask` is set, `f` elsewhere.
+    #[inline(always)]
+    pub fn select(mask: f32x8, t: Self, f: Self) -> Self {
+        Self {
+            x: mask.select(t.x, f.x),
+            y: mask.select(t.y, f.y),
+            z: mask.select(t.z, f.z),
+        }
+    }
+    /// Lane `i` as a `Vec3`.
+    #[inline(always)]
+    pub fn lane(&self, i: usize) -> Vec3 {
+        Vec3::new(
+            self.x.as_array()[i],
+            self.y.as_array()[i],
+            self.z.as_array()[i],
+        )
+    }
+}
+
+/// A surface point's lanes: [`crate::surface::SurfacePoint`] without the barycentrics.
+pub struct PointLanes {
+    /// The interpolated positions.
+    pub position: Lanes3,
+    /// Per-coordinate bounds on their rounding errors.
+    pub error: Lanes3,
+    /// The triangles' extents.
+    pub extent: f32x8,
+}
+
+/// [`crate::surface::offset_origin`], lane by lane.
+#[inline(always)]
+pub fn offset_origin(point: &PointLanes, normal: Lanes3, towards: Lanes3) -> Lanes3 {
+    let n = Lanes3::select(
+        towards.dot(normal).simd_lt(f32x8::ZERO),
+        normal.neg(),
+        normal,
+    );
+    let magnitude = point
+        .position
+        .abs()
+        .max_element()
+        .max(point.error.max_element());
+    let scale = magnitude.min(point.extent);
+    let distance = normal.abs().dot(point.error) + f32x8::splat(EXTENT_ULPS * f32::EPSILON) * scale;
+    point.position.add(n.scale(distance))
+}
