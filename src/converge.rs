@@ -4,9 +4,10 @@
 use crate::compare::compare;
 use crate::image::Image;
 use crate::pipeline::{RenderSettings, film_for, render_samples};
-use anyhow::Result;
+use anyhow::{Context, Result, bail, ensure};
 use serde::Serialize;
 use std::time::Instant;
+use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::world::World;
 
 /// When a convergence run stops.
@@ -90,6 +91,66 @@ impl Row {
             self.variance_relmse
         )
     }
+}
+
+/// Reads back the rows of a CSV that `converge --csv` wrote (columns found by the header's
+/// names, so files from before a column was added still read; a missing column reads as
+/// NaN), for `wavepath plot`.
+pub fn parse_csv(text: &str) -> Result<Vec<Row>> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().context("the CSV is empty")?;
+    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+    let index = |name: &str| columns.iter().position(|c| *c == name);
+    for required in ["estimator", "sampler", "error", "seconds", "spp", "relmse"] {
+        ensure!(
+            index(required).is_some(),
+            "the CSV has no `{required}` column (not a `wavepath converge --csv` file?)"
+        );
+    }
+    let mut rows = Vec::new();
+    for (number, line) in lines {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let line_number = number + 1;
+        let text = |name: &str| index(name).and_then(|i| fields.get(i).copied());
+        let number_of = |name: &str| -> Result<f64> {
+            match text(name) {
+                Some(t) => t
+                    .parse()
+                    .with_context(|| format!("line {line_number}: `{name}` is not a number: {t}")),
+                None => Ok(f64::NAN),
+            }
+        };
+        let sampler = match text("sampler") {
+            Some("independent") => SamplerKind::Independent.name(),
+            Some("sobol") => SamplerKind::Sobol.name(),
+            other => bail!("line {line_number}: unknown sampler {other:?}"),
+        };
+        let error = match text("error") {
+            Some("reference") => ErrorKind::Reference,
+            Some("half-difference") => ErrorKind::HalfDifference,
+            other => bail!("line {line_number}: unknown error kind {other:?}"),
+        };
+        rows.push(Row {
+            estimator: text("estimator").unwrap_or_default().to_string(),
+            sampler,
+            error,
+            seconds: number_of("seconds")?,
+            compare_seconds: number_of("compare_seconds")?,
+            spp: number_of("spp")? as u32,
+            paths: number_of("paths")? as u64,
+            rays: number_of("rays")? as u64,
+            rmse: number_of("rmse")?,
+            relmse: number_of("relmse")?,
+            efficiency: number_of("efficiency")?,
+            estimated_relmse: number_of("estimated_relmse")?,
+            variance_relmse: number_of("variance_relmse")?,
+        });
+    }
+    ensure!(!rows.is_empty(), "the CSV has a header but no rows");
+    Ok(rows)
 }
 
 /// The spp after each pass of a doubling schedule under `budget`'s spp cap: 1, 2, 4, …
@@ -180,5 +241,40 @@ mod tests {
             schedule.push(spp);
         }
         assert_eq!(schedule, [1, 2, 4, 8, 16, 20]);
+    }
+
+    #[test]
+    fn a_written_csv_reads_back_and_older_columns_suffice() {
+        let row = Row {
+            estimator: "lecture:3".into(),
+            sampler: "sobol",
+            error: ErrorKind::HalfDifference,
+            seconds: 1.5,
+            compare_seconds: 0.25,
+            spp: 64,
+            paths: 4096,
+            rays: 12345,
+            rmse: 0.125,
+            relmse: 0.0625,
+            efficiency: 10.0,
+            estimated_relmse: 0.5,
+            variance_relmse: 0.75,
+        };
+        let text = format!("{CSV_HEADER}\n{}\n", row.csv());
+        let back = &parse_csv(&text).expect("reads")[0];
+        assert_eq!(back.csv(), row.csv());
+        // A CSV from before `variance_relmse` existed.
+        let old_header = CSV_HEADER.trim_end_matches(",variance_relmse");
+        let old_line = row
+            .csv()
+            .rsplit_once(',')
+            .expect("has columns")
+            .0
+            .to_string();
+        let old = &parse_csv(&format!("{old_header}\n{old_line}\n")).expect("reads")[0];
+        assert_eq!((old.spp, old.relmse), (64, 0.0625));
+        assert!(old.variance_relmse.is_nan());
+        assert!(parse_csv("a,b\n1,2\n").is_err());
+        assert!(parse_csv(&format!("{CSV_HEADER}\n")).is_err());
     }
 }

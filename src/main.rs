@@ -51,6 +51,10 @@ enum Command {
     /// pixels and channels (B is the reference), per-channel mean bias, and the share of the
     /// relMSE carried by the worst 0.1 % of pixels (fireflies).
     Compare(CompareArgs),
+    /// Draw the convergence plot (relMSE against seconds and against spp, log–log, one line
+    /// per estimator and sampler) of a CSV that `converge --csv` wrote, e.g. to redraw a
+    /// committed measurement without re-running it.
+    Plot(PlotArgs),
     /// Generate a procedural mesh as an OBJ file (reproducible: the same arguments give the
     /// same bytes).
     #[command(subcommand)]
@@ -60,6 +64,15 @@ enum Command {
     /// thread count. `--write-rays DIR` saves the triangles and rays so that a peer
     /// (`benches/embree_rays.py`) traces exactly the same ones.
     Rays(RaysArgs),
+}
+
+#[derive(clap::Args)]
+struct PlotArgs {
+    /// The CSV written by `wavepath converge --csv`.
+    csv: PathBuf,
+    /// The PNG to write.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -530,6 +543,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Render(args) => return render_command(args),
         Command::Merge(args) => merge_command(args),
         Command::Compare(args) => compare_command(args),
+        Command::Plot(args) => plot_command(args),
         Command::Converge(args) => converge_command(args),
         Command::Gen(GenCommand::Icosphere(args)) => icosphere_command(args),
         Command::Gen(GenCommand::DisplacedSphere(args)) => displaced_sphere_command(args),
@@ -869,6 +883,17 @@ fn rays_command(args: RaysArgs) -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+/// `wavepath plot`: a convergence CSV to its PNG.
+fn plot_command(args: PlotArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&args.csv)
+        .with_context(|| format!("reading {}", args.csv.display()))?;
+    let rows = wavepath::converge::parse_csv(&text)
+        .with_context(|| format!("in {}", args.csv.display()))?;
+    wavepath::plot::plot_convergence(&rows, &args.out)?;
+    eprintln!("plotted {} rows -> {}", rows.len(), args.out.display());
     Ok(())
 }
 

@@ -186,19 +186,17 @@ impl NeeBatch {
         let su = lanes(&self.u_point[0]).sqrt();
         let b1 = lanes(&self.u_point[1]) * su;
         let b2 = f32x8::ONE - su;
-        let e1 = v1.sub(v0);
-        let e2 = v2.sub(v0);
+        let e1 = v1 - v0;
+        let e2 = v2 - v0;
         let d1 = e1.scale(b1);
         let d2 = e2.scale(b2);
-        let light_position = v0.add(d1.add(d2));
-        let light_extent = e1.abs().max(e2.abs()).max(v2.sub(v1).abs()).max_element();
+        let light_position = v0 + (d1 + d2);
+        let light_extent = e1.abs().max(e2.abs()).max((v2 - v1).abs()).max_element();
         let light_point = PointLanes {
             position: light_position,
-            error: light_position
-                .abs()
-                .scale(f32x8::splat(gamma(1)))
-                .add(d1.abs().add(d2.abs()).scale(f32x8::splat(gamma(5))))
-                .add(Lanes3::splat(Vec3::splat(gamma(16))).scale(light_extent)),
+            error: light_position.abs().scale(f32x8::splat(gamma(1)))
+                + (d1.abs() + d2.abs()).scale(f32x8::splat(gamma(5)))
+                + Lanes3::splat(Vec3::splat(gamma(16))).scale(light_extent),
             extent: light_extent,
         };
         let pdf_area = (f32x8::splat(0.2126) * emission.x
@@ -208,9 +206,9 @@ impl NeeBatch {
 
         // The direction to the point and its density per solid angle.
         let position = lanes3(&self.position);
-        let to_light = light_position.sub(position);
+        let to_light = light_position - position;
         let distance_sq = to_light.dot(to_light);
-        let direction = to_light.div(distance_sq.sqrt());
+        let direction = to_light / distance_sq.sqrt();
         let cos_theta_light = -light_normal.dot(direction);
         let pdf = pdf_area * f32x8::splat(light_share) * distance_sq / cos_theta_light;
         let geometric = lanes3(&self.geometric);
@@ -241,10 +239,7 @@ impl NeeBatch {
         } else {
             f32x8::ONE
         };
-        let contribution = lanes3(&self.throughput)
-            .mul(f_cos)
-            .mul(emission)
-            .scale(weight / pdf);
+        let contribution = (lanes3(&self.throughput) * f_cos * emission).scale(weight / pdf);
         worth &= contribution.max_element().simd_gt(f32x8::ZERO);
         let mut worth = worth.to_bitmask() & ((1u32 << live) - 1);
         if worth == 0 {
@@ -258,10 +253,10 @@ impl NeeBatch {
             extent: lanes(&self.extent),
         };
         let origin = offset_origin(&shading_point, geometric, direction);
-        let target = offset_origin(&light_point, light_normal, direction.neg());
-        let span = target.sub(origin);
+        let target = offset_origin(&light_point, light_normal, -direction);
+        let span = target - origin;
         let length = span.dot(span).sqrt();
-        let shadow_direction = span.div(length);
+        let shadow_direction = span / length;
         let distance = (length * f32x8::splat(1.0 - SHADOW_EPSILON)).to_array();
         while worth != 0 {
             let lane = worth.trailing_zeros() as usize;

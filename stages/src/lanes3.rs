@@ -4,6 +4,7 @@
 
 use crate::surface::EXTENT_ULPS;
 use glam::Vec3;
+use std::ops::{Add, Div, Mul, Neg, Sub};
 use wide::f32x8;
 
 /// Eight lanes of a 3-vector, with the arithmetic of glam's `Vec3` (same order, same
@@ -39,33 +40,6 @@ impl Lanes3 {
             z: f32x8::splat(v.z),
         }
     }
-    /// Lane-wise `self + o`.
-    #[inline(always)]
-    pub fn add(self, o: Self) -> Self {
-        Self {
-            x: self.x + o.x,
-            y: self.y + o.y,
-            z: self.z + o.z,
-        }
-    }
-    /// Lane-wise `self - o`.
-    #[inline(always)]
-    pub fn sub(self, o: Self) -> Self {
-        Self {
-            x: self.x - o.x,
-            y: self.y - o.y,
-            z: self.z - o.z,
-        }
-    }
-    /// Lane-wise, component-wise `self * o`.
-    #[inline(always)]
-    pub fn mul(self, o: Self) -> Self {
-        Self {
-            x: self.x * o.x,
-            y: self.y * o.y,
-            z: self.z * o.z,
-        }
-    }
     /// Each lane's vector times that lane's `s` (glam's `Vec3 * f32`).
     #[inline(always)]
     pub fn scale(self, s: f32x8) -> Self {
@@ -73,24 +47,6 @@ impl Lanes3 {
             x: self.x * s,
             y: self.y * s,
             z: self.z * s,
-        }
-    }
-    /// Each lane's vector divided by that lane's `s` (glam's `Vec3 / f32`).
-    #[inline(always)]
-    pub fn div(self, s: f32x8) -> Self {
-        Self {
-            x: self.x / s,
-            y: self.y / s,
-            z: self.z / s,
-        }
-    }
-    /// Lane-wise `-self`.
-    #[inline(always)]
-    pub fn neg(self) -> Self {
-        Self {
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
         }
     }
     /// Lane-wise component-wise absolute value.
@@ -142,6 +98,71 @@ impl Lanes3 {
     }
 }
 
+/// Lane-wise `a + b`.
+impl Add for Lanes3 {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+}
+
+/// Lane-wise `a - b`.
+impl Sub for Lanes3 {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+}
+
+/// Lane-wise, component-wise `a * b`.
+impl Mul for Lanes3 {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        Self {
+            x: self.x * o.x,
+            y: self.y * o.y,
+            z: self.z * o.z,
+        }
+    }
+}
+
+/// Lane-wise `-a`.
+impl Neg for Lanes3 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+}
+
+/// Each lane's vector divided by that lane's number (glam's `Vec3 / f32`).
+impl Div<f32x8> for Lanes3 {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, s: f32x8) -> Self {
+        Self {
+            x: self.x / s,
+            y: self.y / s,
+            z: self.z / s,
+        }
+    }
+}
+
 /// A surface point's lanes: [`crate::surface::SurfacePoint`] without the barycentrics.
 pub struct PointLanes {
     /// The interpolated positions.
@@ -155,11 +176,7 @@ pub struct PointLanes {
 /// [`crate::surface::offset_origin`], lane by lane.
 #[inline(always)]
 pub fn offset_origin(point: &PointLanes, normal: Lanes3, towards: Lanes3) -> Lanes3 {
-    let n = Lanes3::select(
-        towards.dot(normal).simd_lt(f32x8::ZERO),
-        normal.neg(),
-        normal,
-    );
+    let n = Lanes3::select(towards.dot(normal).simd_lt(f32x8::ZERO), -normal, normal);
     let magnitude = point
         .position
         .abs()
@@ -167,5 +184,5 @@ pub fn offset_origin(point: &PointLanes, normal: Lanes3, towards: Lanes3) -> Lan
         .max(point.error.max_element());
     let scale = magnitude.min(point.extent);
     let distance = normal.abs().dot(point.error) + f32x8::splat(EXTENT_ULPS * f32::EPSILON) * scale;
-    point.position.add(n.scale(distance))
+    point.position + n.scale(distance)
 }
