@@ -42,8 +42,23 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
             "at most one emitting triangle (skipped by one test per light sample)",
         );
     }
+    let lanes_nee = "shade: NEE of diffuse vertices in 8 lanes";
     if !settings.specialize {
+        push(
+            lanes_nee,
+            "general kernels (--no-specialize): NEE is scalar",
+        );
         return out;
+    }
+    if matches!(
+        settings.estimator,
+        EstimatorKind::Bsdf | EstimatorKind::HemisphereOnly
+    ) {
+        push(lanes_nee, "the estimator has no NEE");
+    } else if scene.environment {
+        push(lanes_nee, "an environment light: NEE is scalar");
+    } else if scene.kind_mask() != kinds::LAMBERTIAN {
+        push(lanes_nee, "not only diffuse materials: NEE is scalar");
     }
     if !scene.environment {
         push(

@@ -188,6 +188,10 @@ fn stats_json_lists_stages_and_what_the_scene_left_out() {
         left.contains(&"escape") && left.contains(&"shade: texture lookups"),
         "{left:?}"
     );
+    assert!(
+        !left.contains(&"shade: NEE of diffuse vertices in 8 lanes"),
+        "the diffuse Cornell box runs NEE in lanes: {left:?}"
+    );
     assert_eq!(stats["paths"], 16 * 16 * 2);
 }
 

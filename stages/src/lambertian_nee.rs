@@ -2,12 +2,14 @@
 //!
 //! Per vertex, NEE is a chain of dependent square roots and divisions (the point on the
 //! light, the direction to it, its density, the two offset ends of the shadow ray and their
-//! distance): about 190 cycles on the Cornell box, nearly half of the shade stage, spent
-//! mostly waiting on that chain, since a vertex's whole shade is too long for the CPU to
-//! overlap two of them. The wavefront has the vertices side by side, so in scenes whose
+//! distance): on the Cornell box, 39 ns per shaded vertex, half of the shade stage
+//! (`--estimator bsdf` against `mis` on the same paths, BENCHMARKS.md), most of it
+//! plausibly waiting on that chain: a vertex's whole shade is too long for the CPU to
+//! overlap the next one's. The wavefront has the vertices side by side, so in scenes whose
 //! materials are all Lambertian and whose lights are all triangles, the shade stage only
 //! collects each vertex's inputs ([`NeeJob`]) and this kernel runs the chain for eight
-//! vertices in the lanes of one set of registers.
+//! vertices in the lanes of one set of registers: the shade stage took 20 % less time
+//! (1 thread), the render 4–7 % (BENCHMARKS.md, 2026-12-16).
 //!
 //! Every lane repeats the scalar code of [`crate::shade::shade_vertex`] operation for
 //! operation (the same products, sums and comparisons in the same order, no fused
