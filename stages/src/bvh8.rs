@@ -351,9 +351,14 @@ impl Bvh8 {
     /// Whether a triangle of leaf `leaf` lies within (0, `t_max`].
     #[inline(always)]
     fn leaf_any(&self, ray: &LeafRay, leaf: ChildRef, t_max: f32) -> bool {
-        self.leaf_packets(leaf)
-            .iter()
-            .any(|packet| ray.any(packet, 0.0, t_max))
+        // A plain loop: `Iterator::any` over the one or two packets was left out of line
+        // (2.4 % of a Cornell box render's samples in the call).
+        for packet in self.leaf_packets(leaf) {
+            if ray.any(packet, 0.0, t_max) {
+                return true;
+            }
+        }
+        false
     }
 
     /// Inner nodes and leaves, for the build summary.
