@@ -7,6 +7,7 @@ use serde::Serialize;
 use wavepath_stages::bsdf::kinds;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
+use wavepath_stages::lambertian_nee;
 use wavepath_stages::world::World;
 
 /// A stage or kernel feature the scene's pipeline does without.
@@ -55,10 +56,13 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
         EstimatorKind::Bsdf | EstimatorKind::HemisphereOnly
     ) {
         push(lanes_nee, "the estimator has no NEE");
-    } else if scene.environment {
-        push(lanes_nee, "an environment light: NEE is scalar");
-    } else if scene.kind_mask() != kinds::LAMBERTIAN {
-        push(lanes_nee, "not only diffuse materials: NEE is scalar");
+    } else if !lambertian_nee::applies(scene.kind_mask(), scene.environment) {
+        let reason = if scene.environment {
+            "an environment light: NEE is scalar"
+        } else {
+            "not only diffuse materials: NEE is scalar"
+        };
+        push(lanes_nee, reason);
     }
     if !scene.environment {
         push(

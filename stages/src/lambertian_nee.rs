@@ -32,11 +32,17 @@ pub const CAPACITY: usize = 64;
 
 const LANES: usize = 8;
 
+/// Whether shade kernels compiled for the BSDF kinds `kinds` (a [`crate::bsdf::kinds`] mask)
+/// and for an environment light or not hand their NEE to this kernel: only where every
+/// material is Lambertian and every light a triangle.
+pub const fn applies(kinds: u8, environment: bool) -> bool {
+    kinds == crate::bsdf::kinds::LAMBERTIAN && !environment
+}
+
 /// What NEE needs from one diffuse vertex.
 #[derive(Clone, Copy, Debug)]
 pub struct NeeJob {
-    /// The shading point, its rounding-error bound and its triangle's extent
-    /// ([`crate::surface::SurfacePoint`]).
+    /// The shading point ([`crate::surface::SurfacePoint`]).
     pub position: Vec3,
     /// Per-coordinate bound on the position's rounding error.
     pub error: Vec3,

@@ -26,7 +26,7 @@
 use crate::bsdf::{Bsdf, BsdfSample, kinds};
 use crate::estimator::{Estimator, power_heuristic};
 use crate::features::FeatureSet;
-use crate::lambertian_nee::{NeeBatch, NeeJob};
+use crate::lambertian_nee::{self, NeeBatch, NeeJob};
 use crate::policy::Depth;
 use crate::queue::{
     EscapedItem, EscapedQueue, HitQueue, PathItem, PathQueue, ShadowItem, ShadowQueue,
@@ -78,7 +78,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     // With only diffuse materials and triangle lights, NEE runs eight vertices at a time
     // ([`crate::lambertian_nee`]).
     let mut nee_batch =
-        (E::NEE && F::KINDS == kinds::LAMBERTIAN && !F::ENVIRONMENT).then(NeeBatch::new);
+        (E::NEE && lambertian_nee::applies(F::KINDS, F::ENVIRONMENT)).then(NeeBatch::new);
     let mis = E::MIS && !depth.last;
     let light_share = 1.0 - world.environment_selection;
     for i in 0..paths.len() {
