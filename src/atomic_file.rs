@@ -20,11 +20,17 @@ pub fn write_atomically_with(
     bytes: &[u8],
     write: impl FnOnce(&mut File, &[u8]) -> std::io::Result<()>,
 ) -> Result<()> {
+    write_atomically_by(path, |file| Ok(write(file, bytes)?))
+}
+
+/// Replaces `path` atomically with what `write` writes into the temporary file, so that
+/// large files can be streamed there rather than assembled in memory first.
+pub fn write_atomically_by(path: &Path, write: impl FnOnce(&mut File) -> Result<()>) -> Result<()> {
     let temporary = temporary_path(path);
     let result = (|| -> Result<()> {
         let mut file = File::create(&temporary)
             .with_context(|| format!("cannot create {}", temporary.display()))?;
-        write(&mut file, bytes).with_context(|| format!("cannot write {}", temporary.display()))?;
+        write(&mut file).with_context(|| format!("cannot write {}", temporary.display()))?;
         file.sync_all()
             .with_context(|| format!("cannot flush {} to disk", temporary.display()))?;
         drop(file);

@@ -7,7 +7,8 @@
 //! exact, and its f64 second moments are added in sample order in both cases, so the
 //! resumed film has the bits of an uninterrupted render of `A..B`.
 
-use crate::film_file::{FilmIdentity, FilmState, format_ranges};
+use crate::film::Film;
+use crate::film_file::{FilmIdentity, FilmState, format_ranges, write_film};
 use crate::pipeline::{PassProgress, SampleRun, film_for, render_samples};
 use crate::render::Prepared;
 use anyhow::{Context, Result, bail};
@@ -29,17 +30,26 @@ pub struct CheckpointPlan {
 
 /// What a checkpointed render did.
 pub struct CheckpointedRender {
-    /// What rendering cost (this process's part only). The film itself is not kept beside
-    /// `state`, which holds the same sums: at 1920×1080 each is 300 MB.
+    /// What rendering cost (this process's part only).
     pub cost: SampleRun,
-    /// The film's state: its sums and the sample range it holds.
-    pub state: FilmState,
+    /// The film: its sums, in the tiles the render used (written as they are, without a
+    /// row-major copy: at 1920×1080 that would be 300 MB more).
+    pub film: Film,
+    /// The sample indices of every pixel the film holds.
+    pub held: std::ops::Range<u32>,
     /// The sample index resumed from, when a checkpoint was resumed.
     pub resumed_from: Option<u32>,
     /// True when `stop` ended the render before the last sample.
     pub stopped: bool,
     /// Checkpoints written.
     pub checkpoints: u32,
+}
+
+impl CheckpointedRender {
+    /// Samples per pixel the film holds.
+    pub fn spp(&self) -> u64 {
+        u64::from(self.held.end - self.held.start)
+    }
 }
 
 /// Renders `prepared` (sample indices `first_sample .. first_sample + spp` of every pixel),
@@ -96,12 +106,8 @@ pub fn render_checkpointed(
             && last_checkpoint.elapsed() >= plan.every
             && p.next_sample < target_end
         {
-            let state = FilmState::of_film(
-                film,
-                identity.clone(),
-                std::iter::once(target_start..p.next_sample).collect(),
-            );
-            if let Err(e) = write_checkpoint(&state, path) {
+            let held = target_start..p.next_sample;
+            if let Err(e) = write_checkpoint(film, identity, std::slice::from_ref(&held), path) {
                 write_error = Some(e);
                 return ControlFlow::Break(());
             }
@@ -117,19 +123,15 @@ pub fn render_checkpointed(
     if next == target_start {
         bail!("stopped before the first pass finished: nothing to write");
     }
-    let state = FilmState::of_film(
-        &film,
-        identity.clone(),
-        std::iter::once(target_start..next).collect(),
-    );
-    drop(film);
+    let held = target_start..next;
     if let Some(path) = &plan.path {
-        write_checkpoint(&state, path)?;
+        write_checkpoint(&film, identity, std::slice::from_ref(&held), path)?;
         checkpoints += 1;
     }
     Ok(CheckpointedRender {
         cost: run,
-        state,
+        film,
+        held,
         resumed_from,
         stopped: next < target_end,
         checkpoints,
@@ -159,8 +161,13 @@ fn resumable_end(
     }
 }
 
-fn write_checkpoint(state: &FilmState, path: &Path) -> Result<()> {
-    state.write(path).with_context(|| {
+fn write_checkpoint(
+    film: &Film,
+    identity: &FilmIdentity,
+    held: &[std::ops::Range<u32>],
+    path: &Path,
+) -> Result<()> {
+    write_film(film, identity, held, path).with_context(|| {
         format!(
             "checkpoint {} not written (the last good one, if any, is kept)",
             path.display()

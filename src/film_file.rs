@@ -19,9 +19,11 @@
 //! writer orders the others by a hash map: with one, the same film gives the same bytes.
 //! For the same reason the scan lines are written in increasing order.
 
-use crate::atomic_file::write_atomically;
+use crate::atomic_file::write_atomically_by;
 use crate::film::{Film, variance_of_mean};
+use crate::film_channels::{Column, LazyChannel};
 use crate::image::Image;
+use crate::pixel_sums::{PixelSum, PixelSums};
 use crate::scene::hash::hex;
 use anyhow::{Context, Result, anyhow, bail};
 use exr::prelude::{
@@ -30,7 +32,7 @@ use exr::prelude::{
 };
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
-use std::io::Cursor;
+use std::io::{BufWriter, Cursor, Seek, Write};
 use std::ops::Range;
 use std::path::Path;
 use wavepath_stages::exact_sum::ExactSum;
@@ -192,108 +194,28 @@ impl FilmState {
         image
     }
 
-    /// SHA-256 of the state (sizes, sums, counts, dropped, ranges, identity), in hex.
-    fn checksum(&self) -> String {
-        let mut h = Sha256::new();
-        h.update(self.width.to_le_bytes());
-        h.update(self.height.to_le_bytes());
-        for p in 0..self.count.len() {
-            for c in 0..3 {
-                for w in self.sum[p][c].to_words() {
-                    h.update(w.to_le_bytes());
-                }
-                h.update(self.sum_sq[p][c].to_bits().to_le_bytes());
-            }
-            h.update(self.count[p].to_le_bytes());
+    /// What the file's header records beside the pixels.
+    fn record(&self) -> FilmRecord<'_> {
+        FilmRecord {
+            identity: &self.identity,
+            ranges: &self.ranges,
+            dropped: self.dropped,
+            git_revision: &self.git_revision,
         }
-        h.update(self.dropped.to_le_bytes());
-        h.update(format_ranges(&self.ranges).as_bytes());
-        for (name, value) in &self.identity.fields {
-            h.update(name.as_bytes());
-            h.update([0]);
-            h.update(value.as_bytes());
-            h.update([0]);
-        }
-        hex(&h.finalize())
     }
 
     /// The EXR file's bytes.
     pub fn to_exr_bytes(&self) -> Result<Vec<u8>> {
-        let n = self.count.len();
-        // Channel by channel from the sums, rather than through whole mean and variance
-        // images: at 1920×1080 those would hold 100 MB more while the file is encoded.
-        let mut channels = Vec::new();
-        for (c, name) in CHANNELS.iter().enumerate() {
-            channels.push(AnyChannel::new(
-                *name,
-                FlatSamples::F32((0..n).map(|p| self.pixel_mean(p, c)).collect()),
-            ));
-            channels.push(AnyChannel::new(
-                format!("variance.{name}").as_str(),
-                FlatSamples::F32((0..n).map(|p| self.pixel_variance(p, c)).collect()),
-            ));
-            for w in 0..ExactSum::WORDS {
-                let words = self.sum.iter().map(|s| s[c].to_words()[w]).collect();
-                channels.push(AnyChannel::new(
-                    format!("{PREFIX}sum.{name}.{w:02}").as_str(),
-                    FlatSamples::U32(words),
-                ));
-            }
-            for (half, shift) in [("lo", 0), ("hi", 32)] {
-                let words = self
-                    .sum_sq
-                    .iter()
-                    .map(|s| (s[c].to_bits() >> shift) as u32)
-                    .collect();
-                channels.push(AnyChannel::new(
-                    format!("{PREFIX}sum2.{name}.{half}").as_str(),
-                    FlatSamples::U32(words),
-                ));
-            }
-        }
-        channels.push(AnyChannel::new(
-            "count",
-            FlatSamples::U32(self.count.clone()),
-        ));
-        debug_assert!(channels.iter().all(|c| c.sample_data.len() == n));
-
-        let mut lines: Vec<(&str, String)> = self.identity.fields.clone();
-        lines.extend([
-            ("sample_ranges", format_ranges(&self.ranges)),
-            ("spp", self.spp().to_string()),
-            ("dropped", self.dropped.to_string()),
-            ("git_revision", self.git_revision.clone()),
-            ("checksum", self.checksum()),
-        ]);
-        let header: String = lines
-            .iter()
-            .map(|(name, value)| format!("{name}={value}\n"))
-            .collect();
-        let text = Text::new_or_none(header.as_str())
-            .ok_or_else(|| anyhow!("the header `{header}` is not plain ASCII text"))?;
-        let mut attributes = LayerAttributes::named("wavepath");
-        attributes
-            .other
-            .insert(Text::from(HEADER_ATTRIBUTE), AttributeValue::Text(text));
-
-        let layer = Layer::new(
-            (self.width as usize, self.height as usize),
-            attributes,
-            Encoding::SMALL_LOSSLESS,
-            AnyChannels::sort(channels.into()),
-        );
         let mut bytes = Cursor::new(Vec::new());
-        exr::prelude::Image::from_layer(layer)
-            .write()
-            .to_buffered(&mut bytes)
-            .context("cannot encode the EXR image")?;
+        encode(self, &self.record(), &mut bytes)?;
         Ok(bytes.into_inner())
     }
 
     /// Writes the EXR file atomically (the old file stays whole if writing fails).
     pub fn write(&self, path: &Path) -> Result<()> {
-        let bytes = self.to_exr_bytes()?;
-        write_atomically(path, &bytes)
+        write_atomically_by(path, |file| {
+            encode(self, &self.record(), BufWriter::new(file))
+        })
     }
 
     /// Reads a file [`Self::write`] wrote, checking its checksum.
@@ -370,11 +292,150 @@ impl FilmState {
             git_revision: text("git_revision")?,
         };
         let recorded = text("checksum")?;
-        if state.checksum() != recorded {
+        if checksum(&state, &state.record()) != recorded {
             bail!("its checksum does not match its contents: the file is corrupted");
         }
         Ok(state)
     }
+}
+
+impl PixelSums for FilmState {
+    fn width(&self) -> u32 {
+        self.width
+    }
+
+    fn height(&self) -> u32 {
+        self.height
+    }
+
+    fn pixel(&self, x: u32, y: u32) -> PixelSum<'_> {
+        let p = y as usize * self.width as usize + x as usize;
+        PixelSum {
+            sum: &self.sum[p],
+            sum_sq: &self.sum_sq[p],
+            count: self.count[p],
+        }
+    }
+}
+
+/// Writes `film`, which holds sample indices `ranges` made as `identity` says, to `path`
+/// atomically: the same bytes as [`FilmState::of_film`] then [`FilmState::write`], without
+/// the row-major copy of the film that would take.
+pub fn write_film(
+    film: &Film,
+    identity: &FilmIdentity,
+    ranges: &[Range<u32>],
+    path: &Path,
+) -> Result<()> {
+    let record = FilmRecord {
+        identity,
+        ranges,
+        dropped: film.dropped(),
+        git_revision: env!("WAVEPATH_GIT_REVISION"),
+    };
+    write_atomically_by(path, |file| encode(film, &record, BufWriter::new(file)))
+}
+
+/// What a film file records beside its pixels.
+struct FilmRecord<'a> {
+    identity: &'a FilmIdentity,
+    ranges: &'a [Range<u32>],
+    dropped: u64,
+    git_revision: &'a str,
+}
+
+impl FilmRecord<'_> {
+    /// Samples per pixel the ranges hold.
+    fn spp(&self) -> u64 {
+        self.ranges.iter().map(|r| u64::from(r.end - r.start)).sum()
+    }
+}
+
+/// SHA-256 of a film's state (sizes, sums in row-major order, counts, dropped, ranges,
+/// identity), in hex.
+fn checksum(pixels: &impl PixelSums, record: &FilmRecord<'_>) -> String {
+    let mut h = Sha256::new();
+    h.update(pixels.width().to_le_bytes());
+    h.update(pixels.height().to_le_bytes());
+    for y in 0..pixels.height() {
+        for x in 0..pixels.width() {
+            let p = pixels.pixel(x, y);
+            for c in 0..3 {
+                for w in p.sum[c].to_words() {
+                    h.update(w.to_le_bytes());
+                }
+                h.update(p.sum_sq[c].to_bits().to_le_bytes());
+            }
+            h.update(p.count.to_le_bytes());
+        }
+    }
+    h.update(record.dropped.to_le_bytes());
+    h.update(format_ranges(record.ranges).as_bytes());
+    for (name, value) in &record.identity.fields {
+        h.update(name.as_bytes());
+        h.update([0]);
+        h.update(value.as_bytes());
+        h.update([0]);
+    }
+    hex(&h.finalize())
+}
+
+/// Encodes the EXR file of `pixels` and `record` into `out`. The channels are computed
+/// scan line by scan line as the encoder asks for them ([`LazyChannel`]).
+fn encode(pixels: &impl PixelSums, record: &FilmRecord<'_>, out: impl Write + Seek) -> Result<()> {
+    let mut channels = Vec::new();
+    let mut channel = |name: String, column: Column| {
+        channels.push(AnyChannel::new(
+            name.as_str(),
+            LazyChannel { pixels, column },
+        ));
+    };
+    for (c, name) in CHANNELS.iter().enumerate() {
+        channel(name.to_string(), Column::Mean(c));
+        channel(format!("variance.{name}"), Column::Variance(c));
+        for w in 0..ExactSum::WORDS {
+            channel(format!("{PREFIX}sum.{name}.{w:02}"), Column::SumWord(c, w));
+        }
+        for (half, high) in [("lo", false), ("hi", true)] {
+            channel(
+                format!("{PREFIX}sum2.{name}.{half}"),
+                Column::SumSquaresHalf(c, high),
+            );
+        }
+    }
+    channel("count".to_string(), Column::Count);
+
+    let mut lines: Vec<(&str, String)> = record.identity.fields.clone();
+    lines.extend([
+        ("sample_ranges", format_ranges(record.ranges)),
+        ("spp", record.spp().to_string()),
+        ("dropped", record.dropped.to_string()),
+        ("git_revision", record.git_revision.to_string()),
+        ("checksum", checksum(pixels, record)),
+    ]);
+    let header: String = lines
+        .iter()
+        .map(|(name, value)| format!("{name}={value}\n"))
+        .collect();
+    let text = Text::new_or_none(header.as_str())
+        .ok_or_else(|| anyhow!("the header `{header}` is not plain ASCII text"))?;
+    let mut attributes = LayerAttributes::named("wavepath");
+    attributes
+        .other
+        .insert(Text::from(HEADER_ATTRIBUTE), AttributeValue::Text(text));
+
+    let layer = Layer::new(
+        (pixels.width() as usize, pixels.height() as usize),
+        attributes,
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(channels.into()),
+    );
+    let image = exr::prelude::Image::from_layer(layer);
+    image
+        .write()
+        .to_buffered(out)
+        .context("cannot encode the EXR image")?;
+    Ok(())
 }
 
 /// Each pixel of `tile` as (its index in the tile, its index in the row-major image of
@@ -412,4 +473,49 @@ pub fn parse_ranges(text: &str) -> Result<Vec<Range<u32>>> {
         ranges.push(a..b);
     }
     Ok(ranges)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 37×20 film in 16-pixel tiles (ragged on the right and at the bottom) whose pixels
+    /// all hold different sums and counts.
+    fn ragged_film() -> Film {
+        let mut film = Film::new(37, 20, 16);
+        for tile in &mut film.tiles {
+            for i in 0..tile.tile.pixels() {
+                let (x, y) = tile.tile.pixel(i);
+                for k in 0..(x + 3 * y) % 7 {
+                    for c in 0..3 {
+                        let v = (x * 31 + y * 7 + c as u32 * 3 + k) as f32 * 0.37;
+                        tile.sum[i][c].add_f32(v);
+                        tile.sum_sq[i][c] += f64::from(v) * f64::from(v);
+                    }
+                    tile.count[i] += 1;
+                }
+            }
+        }
+        film.tiles[3].dropped = 2;
+        film
+    }
+
+    #[test]
+    fn a_film_is_written_from_its_tiles_with_the_bytes_of_its_row_major_state() {
+        let film = ragged_film();
+        let identity = FilmIdentity::new("scene", &Default::default(), Default::default());
+        let ranges: Vec<Range<u32>> = std::iter::once(3..9).collect();
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("film.exr");
+        write_film(&film, &identity, &ranges, &path).expect("writes");
+        let state = FilmState::of_film(&film, identity, ranges.clone());
+        assert_eq!(
+            std::fs::read(&path).expect("reads"),
+            state.to_exr_bytes().expect("encodes"),
+        );
+        let read = FilmState::read(&path).expect("parses");
+        assert_eq!(read, state);
+        assert_eq!(read.mean(), film.mean());
+        assert_eq!(read.dropped, 2);
+    }
 }

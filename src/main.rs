@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use wavepath::checkpoint::{CheckpointPlan, render_checkpointed};
 use wavepath::compare::{compare, compare_where, is_lit_non_emitter};
 use wavepath::converge::{Budget, CSV_HEADER, converge};
-use wavepath::film_file::{FilmIdentity, FilmState, format_ranges};
+use wavepath::film_file::{FilmIdentity, FilmState, format_ranges, write_film};
 use wavepath::image::Image;
 use wavepath::pipeline::{DEFAULT_BRANCHING, PipelineKind, RenderSettings};
 use wavepath::render::{Overrides, prepare};
@@ -628,8 +628,8 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
     bar.finish_and_clear();
     let output = &run.cost;
 
-    let image = run.state.mean();
-    run.state.write(&out)?;
+    let image = run.film.mean();
+    write_film(&run.film, &identity, std::slice::from_ref(&run.held), &out)?;
     let png = out.with_extension("png");
     image.write_png(&png)?;
     let left_out = wavepath::features::left_out(&prepared.world, &settings);
@@ -664,8 +664,8 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         "width": prepared.world.camera.width(),
         "height": prepared.world.camera.height(),
         "threads": settings.threads,
-        "spp": run.state.spp(),
-        "sample_range": [settings.first_sample, run.state.ranges[0].end],
+        "spp": run.spp(),
+        "sample_range": [settings.first_sample, run.held.end],
         "resumed_from": run.resumed_from,
         "stopped_by_signal": run.stopped,
         "checkpoints_written": run.checkpoints,
@@ -680,7 +680,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         "missed_rays": output.profile.missed_rays,
         "texture_lookups": output.profile.texture_lookups,
         "dielectric_events": output.profile.dielectric_events,
-        "nan_or_inf_dropped": run.state.dropped,
+        "nan_or_inf_dropped": run.film.dropped(),
         "path_state_bytes": wavepath_stages::queue::PathQueue::ITEM_BYTES,
         "queue_bytes_per_path": wavepath::pipeline::queue_bytes_per_path(
             prepared.world.environment.is_some()
@@ -695,10 +695,10 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
     if run.stopped {
         eprintln!(
             "stopped by a signal after sample index {} of {}..{} ({} spp); the image holds              what was rendered{}",
-            run.state.ranges[0].end,
+            run.held.end,
             settings.first_sample,
             settings.first_sample + settings.spp,
-            run.state.spp(),
+            run.spp(),
             match &args.checkpoint {
                 Some(c) => format!(
                     ", and {} can be continued with the same command and --resume",
@@ -713,7 +713,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         args.scene.display(),
         prepared.world.camera.width(),
         prepared.world.camera.height(),
-        run.state.spp(),
+        run.spp(),
         settings.estimator_label(),
         output.seconds,
         output.paths as f64 / output.seconds * 1e-6,
