@@ -15,6 +15,11 @@
 //! on every visit, and tests its leaves' triangles one at a time; on a CPU with 8-wide
 //! vectors both cost more than they save (BENCHMARKS.md, "wavepath's own BVH8").
 //!
+//! Memory. A million-triangle mesh's nodes (10 MB) and packets (58 MB) do not fit a core's
+//! L2, and each node visit would wait on a load the previous visit decided; so in trees
+//! larger than [`PREFETCH_ABOVE_BYTES`] the traversal prefetches each inner child as it
+//! pushes it (big-mesh shadow rays +27 %, BENCHMARKS.md).
+//!
 //! Robustness. Triangle boxes come in padded by a few ulps of their own size and position
 //! (`PaddedTriangle` in [`crate::world`]), and the slab test widens each box's exit distance
 //! by 1 + 2γ₃ (Ize, "Robust BVH Ray Traversal", JCGT 2013), so the traversal never culls a box
@@ -88,7 +93,15 @@ pub struct Bvh8 {
     /// Stack entries a traversal may need: 7 per level, plus one. Each inner node visited
     /// takes one entry off (or continues with it) and pushes at most 8.
     stack_size: usize,
+    /// Whether the traversal asks the cache for the children it will visit before it gets
+    /// to them: only when the tree is larger than [`PREFETCH_ABOVE_BYTES`].
+    prefetch: bool,
 }
+
+/// Nodes and packets above this many bytes do not stay in a core's L2 (2 MiB here) beside
+/// the queues, and the traversal prefetches children. Below it, prefetches only cost
+/// instructions: the Cornell box's 36 triangles lost 1.4 % to them (BENCHMARKS.md).
+const PREFETCH_ABOVE_BYTES: usize = 1 << 20;
 
 /// A traversal stack entry: a child and the distance at which the ray enters its box.
 #[derive(Clone, Copy, Default)]
@@ -181,6 +194,7 @@ impl Bvh8 {
                     nodes,
                     packets,
                     stack_size: 1,
+                    prefetch: false,
                 },
                 order,
             );
@@ -208,11 +222,14 @@ impl Bvh8 {
             }
         }
         let stack_size = 7 * (max_depth + 1) + 1;
+        let bytes =
+            nodes.len() * size_of::<Node>() + packets.len() * size_of::<TrianglePacket<f32x4>>();
         (
             Self {
                 nodes,
                 packets,
                 stack_size,
+                prefetch: bytes > PREFETCH_ABOVE_BYTES,
             },
             order,
         )
@@ -291,7 +308,7 @@ impl Bvh8 {
             }
             let node = &self.nodes[child as usize];
             let (hits, t_enter) = slab.test(node, 0.0, t_best);
-            next = push_all_but_nearest(&mut stack, node, hits, t_enter);
+            next = self.push_all_but_nearest(&mut stack, node, hits, t_enter);
         }
         best
     }
@@ -317,6 +334,7 @@ impl Bvh8 {
                 let child = node.children[hits.trailing_zeros() as usize];
                 hits &= hits - 1;
                 if child & LEAF == 0 {
+                    self.prefetch_inner(child);
                     stack.push(child);
                 } else if self.leaf_any(&ray, child, t_max) {
                     return true;
@@ -324,6 +342,65 @@ impl Bvh8 {
             }
         }
         false
+    }
+
+    /// Returns the nearest of the children in `hits` and pushes the others so that the nearer
+    /// are popped first, and asks the cache for the inner nodes among them ([`Self::prefetch_inner`]).
+    #[inline(always)]
+    fn push_all_but_nearest(
+        &self,
+        stack: &mut impl FastStack<Entry>,
+        node: &Node,
+        hits: u32,
+        t_enter: f32x8,
+    ) -> Option<ChildRef> {
+        match hits.count_ones() {
+            0 => None,
+            1 => Some(node.children[hits.trailing_zeros() as usize]),
+            _ => {
+                let t = t_enter.to_array();
+                // Insertion sort of at most eight entries, farthest first.
+                let mut sorted = [Entry::default(); 8];
+                let mut n = 0;
+                let mut rest = hits;
+                while rest != 0 {
+                    let slot = rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    let entry = Entry {
+                        child: node.children[slot],
+                        t_enter: t[slot],
+                    };
+                    let mut i = n;
+                    while i > 0 && sorted[i - 1].t_enter < entry.t_enter {
+                        sorted[i] = sorted[i - 1];
+                        i -= 1;
+                    }
+                    sorted[i] = entry;
+                    n += 1;
+                }
+                for entry in &sorted[..n - 1] {
+                    self.prefetch_inner(entry.child);
+                    stack.push(*entry);
+                }
+                Some(sorted[n - 1].child)
+            }
+        }
+    }
+
+    /// Starts loading `child`'s box planes into the cache if it is an inner node and the
+    /// tree is large enough for that to pay ([`Self::prefetch`]). The traversal pops it a
+    /// few node visits later, by when the load has had time to arrive. Leaves are not
+    /// prefetched: in the occlusion traversal they are tested at once, and in the closest-
+    /// hit one most pushed leaves are culled before they are popped (prefetching them too
+    /// was slower on the big mesh, BENCHMARKS.md).
+    #[inline(always)]
+    fn prefetch_inner(&self, child: ChildRef) {
+        if self.prefetch
+            && child & LEAF == 0
+            && let Some(node) = self.nodes.get(child as usize)
+        {
+            prefetch_lines(std::slice::from_ref(node));
+        }
     }
 
     /// The packets of leaf `leaf`: its first, and the next one if it has two.
@@ -387,44 +464,21 @@ impl Bvh8 {
 /// The ray as the leaves' packet test needs it.
 type LeafRay = PacketRay<f32x4>;
 
-/// Returns the nearest of the children in `hits` and pushes the others so that the nearer
-/// are popped first.
+/// Asks the cache for the 64-byte lines that hold `items`. A hint only.
 #[inline(always)]
-fn push_all_but_nearest(
-    stack: &mut impl FastStack<Entry>,
-    node: &Node,
-    hits: u32,
-    t_enter: f32x8,
-) -> Option<ChildRef> {
-    match hits.count_ones() {
-        0 => None,
-        1 => Some(node.children[hits.trailing_zeros() as usize]),
-        _ => {
-            let t = t_enter.to_array();
-            // Insertion sort of at most eight entries, farthest first.
-            let mut sorted = [Entry::default(); 8];
-            let mut n = 0;
-            let mut rest = hits;
-            while rest != 0 {
-                let slot = rest.trailing_zeros() as usize;
-                rest &= rest - 1;
-                let entry = Entry {
-                    child: node.children[slot],
-                    t_enter: t[slot],
-                };
-                let mut i = n;
-                while i > 0 && sorted[i - 1].t_enter < entry.t_enter {
-                    sorted[i] = sorted[i - 1];
-                    i -= 1;
-                }
-                sorted[i] = entry;
-                n += 1;
-            }
-            for entry in &sorted[..n - 1] {
-                stack.push(*entry);
-            }
-            Some(sorted[n - 1].child)
+fn prefetch_lines<T>(items: &[T]) {
+    let first = items.as_ptr().cast::<i8>();
+    for offset in (0..size_of_val(items)).step_by(64) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: a prefetch cannot fault and reads nothing into the program; the address
+        // lies inside the live slice `items`.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                first.wrapping_add(offset),
+            );
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = first.wrapping_add(offset);
     }
 }
 
