@@ -17,7 +17,7 @@
 //!
 //! Memory. A million-triangle mesh's nodes (10 MB) and packets (58 MB) do not fit a core's
 //! L2, and each node visit would wait on a load the previous visit decided; so in trees
-//! larger than [`PREFETCH_ABOVE_BYTES`] the traversal prefetches each inner child as it
+//! larger than `PREFETCH_ABOVE_BYTES` (1 MiB) the traversal prefetches each inner child as it
 //! pushes it (big-mesh shadow rays +27 %, BENCHMARKS.md).
 //!
 //! Robustness. Triangle boxes come in padded by a few ulps of their own size and position

@@ -1,6 +1,6 @@
 //! The structure-of-arrays queues the stages read and write.
 //!
-//! Each queue is declared once, in [`soa_queue!`], so that its storage, its item type, the
+//! Each queue is declared once, in `soa_queue!` (below), so that its storage, its item type, the
 //! move used by compaction and its per-item byte count cannot drift apart (the idea of
 //! Cycles' `state_template.h`). A queue has a fixed capacity allocated once per worker;
 //! `len` marks the live prefix. Stages index fields directly: a kernel touches only the
