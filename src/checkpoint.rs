@@ -70,28 +70,34 @@ pub fn render_checkpointed(
     let target_end = target_start
         .checked_add(settings.spp)
         .context("the sample range ends beyond 2^32 - 1")?;
-    let mut film = film_for(world, settings, false);
     let mut start = target_start;
     let mut resumed_from = None;
+    // The checkpoint is read before the film is made, so that the file's decoded channels
+    // are gone by then: at 1920×1080 the channels, the state and the film are 300 MB each.
+    let mut checkpoint = None;
     if let Some(path) = plan.path.as_deref().filter(|_| plan.resume) {
         if path.exists() {
             let state = FilmState::read(path)?;
             start = resumable_end(&state, identity, path, target_start..target_end)?;
-            state
-                .load_into(&mut film)
-                .with_context(|| format!("checkpoint {}", path.display()))?;
-            resumed_from = Some(start);
-            note(&format!(
-                "resuming from {}: it holds sample indices {}..{start}",
-                path.display(),
-                target_start
-            ));
+            checkpoint = Some((path, state));
         } else {
             note(&format!(
                 "no checkpoint at {} yet: starting from sample {target_start}",
                 path.display()
             ));
         }
+    }
+    let mut film = film_for(world, settings, false);
+    if let Some((path, state)) = checkpoint {
+        state
+            .load_into(&mut film)
+            .with_context(|| format!("checkpoint {}", path.display()))?;
+        resumed_from = Some(start);
+        note(&format!(
+            "resuming from {}: it holds sample indices {}..{start}",
+            path.display(),
+            target_start
+        ));
     }
 
     let mut checkpoints = 0;

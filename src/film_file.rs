@@ -220,16 +220,23 @@ impl FilmState {
 
     /// Reads a file [`Self::write`] wrote, checking its checksum.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes =
-            std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        Self::from_exr_bytes(&bytes)
-            .with_context(|| format!("{} is not a wavepath film", path.display()))
+        let not_a_film = || format!("{} is not a wavepath film", path.display());
+        // The file's bytes go before the state is assembled: at 1920×1080 they are 75 MB.
+        let layer = {
+            let bytes =
+                std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+            decode(&bytes).with_context(not_a_film)?
+        };
+        Self::from_layer(&layer).with_context(not_a_film)
     }
 
     /// Parses an EXR file's bytes ([`Self::read`] without the file).
     pub fn from_exr_bytes(bytes: &[u8]) -> Result<Self> {
-        let layer = crate::image::decode_exr_layer(bytes)
-            .context("cannot decode the EXR image (truncated or corrupted?)")?;
+        Self::from_layer(&decode(bytes)?)
+    }
+
+    /// The state a decoded file holds, checked against its checksum.
+    fn from_layer(layer: &Layer<AnyChannels<FlatSamples>>) -> Result<Self> {
         let (width, height) = (layer.size.width(), layer.size.height());
         let n = width * height;
         let channels: HashMap<String, &FlatSamples> = layer
@@ -334,6 +341,12 @@ pub fn write_film(
         git_revision: env!("WAVEPATH_GIT_REVISION"),
     };
     write_atomically_by(path, |file| encode(film, &record, BufWriter::new(file)))
+}
+
+/// The layer of an EXR file's bytes.
+fn decode(bytes: &[u8]) -> Result<Layer<AnyChannels<FlatSamples>>> {
+    crate::image::decode_exr_layer(bytes)
+        .context("cannot decode the EXR image (truncated or corrupted?)")
 }
 
 /// What a film file records beside its pixels.
