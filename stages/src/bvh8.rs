@@ -17,7 +17,7 @@
 //!
 //! Memory. A million-triangle mesh's nodes (10 MB) and packets (58 MB) do not fit a core's
 //! L2, and each node visit would wait on a load the previous visit decided; so in trees
-//! larger than `PREFETCH_ABOVE_BYTES` (1 MiB) the traversal prefetches each inner child as it
+//! larger than [`WORTH_ABOVE_BYTES`] (1 MiB) the traversal prefetches each inner child as it
 //! pushes it (big-mesh shadow rays +27 %, BENCHMARKS.md).
 //!
 //! Robustness. Triangle boxes come in padded by a few ulps of their own size and position
@@ -26,6 +26,7 @@
 //! that the exact ray meets, and the leaves' test is watertight: no ray slips through a
 //! closed mesh (`tests/watertight.rs`).
 
+use crate::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
 use crate::traversal_stack::TraversalStack;
 use crate::triangle_packet::{PacketRay, TrianglePacket};
 use glam::{Vec3, Vec3A};
@@ -94,14 +95,9 @@ pub struct Bvh8 {
     /// takes one entry off (or continues with it) and pushes at most 8.
     stack_size: usize,
     /// Whether the traversal asks the cache for the children it will visit before it gets
-    /// to them: only when the tree is larger than [`PREFETCH_ABOVE_BYTES`].
+    /// to them: only when the tree is larger than [`WORTH_ABOVE_BYTES`].
     prefetch: bool,
 }
-
-/// Nodes and packets above this many bytes do not stay in a core's L2 (2 MiB here) beside
-/// the queues, and the traversal prefetches children. Below it, prefetches only cost
-/// instructions: the Cornell box's 36 triangles lost 1.4 % to them (BENCHMARKS.md).
-const PREFETCH_ABOVE_BYTES: usize = 1 << 20;
 
 /// A traversal stack entry: a child and the distance at which the ray enters its box.
 #[derive(Clone, Copy, Default)]
@@ -229,7 +225,7 @@ impl Bvh8 {
                 nodes,
                 packets,
                 stack_size,
-                prefetch: bytes > PREFETCH_ABOVE_BYTES,
+                prefetch: bytes > WORTH_ABOVE_BYTES,
             },
             order,
         )
@@ -463,24 +459,6 @@ impl Bvh8 {
 
 /// The ray as the leaves' packet test needs it.
 type LeafRay = PacketRay<f32x4>;
-
-/// Asks the cache for the 64-byte lines that hold `items`. A hint only.
-#[inline(always)]
-fn prefetch_lines<T>(items: &[T]) {
-    let first = items.as_ptr().cast::<i8>();
-    for offset in (0..size_of_val(items)).step_by(64) {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: a prefetch cannot fault and reads nothing into the program; the address
-        // lies inside the live slice `items`.
-        unsafe {
-            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                first.wrapping_add(offset),
-            );
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = first.wrapping_add(offset);
-    }
-}
 
 /// Whether node `n` of `bvh2` becomes one leaf packet: where obvhs's SAH collapse made it a
 /// leaf (at most [`LEAF_TRIANGLES`] triangles). Merging every subtree of at most eight

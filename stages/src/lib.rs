@@ -45,6 +45,7 @@ pub mod megakernel;
 pub mod microfacet;
 pub mod occlude;
 pub mod policy;
+pub mod prefetch;
 pub mod queue;
 pub mod rng;
 pub mod shade;

@@ -54,6 +54,10 @@ pub struct ShadeCounts {
     pub dielectric_events: usize,
 }
 
+/// How many hits ahead the shade stage prefetches triangle records ([`World::prefetch_hit`]):
+/// far enough for a load from memory to arrive before the vertex is shaded.
+const HIT_LOOKAHEAD: usize = 8;
+
 /// Shades vertex `depth.bounce` (0 = the camera ray's hit) of every path: emission (added to the
 /// path's slot of the sample-radiance buffer `radiance`), one NEE shadow ray per non-delta
 /// hit into `shadows`, and the continuation ray written back into `paths` (none at the path
@@ -82,6 +86,11 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     let mis = E::MIS && !depth.last;
     let light_share = 1.0 - world.environment_selection;
     for i in 0..paths.len() {
+        // The queue says which triangles come next, which a per-path loop cannot know: in
+        // a large mesh their records are cache misses worth starting early.
+        if i + HIT_LOOKAHEAD < paths.len() {
+            world.prefetch_hit(hits.triangle[i + HIT_LOOKAHEAD]);
+        }
         let mut path = paths.get(i);
         let slot = path.slot;
         let (triangle, t) = (hits.triangle[i], hits.t[i]);

@@ -6,6 +6,7 @@ use crate::bvh8::Bvh8;
 use crate::camera::Camera;
 use crate::environment::Environment;
 use crate::lights::{LightTriangle, Lights, triangle_area};
+use crate::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
 use crate::texture::Texture;
 use crate::watertight::ShearedRay;
 use glam::{Vec2, Vec3, Vec3A};
@@ -158,6 +159,9 @@ pub struct World {
     pub environment_selection: f32,
     /// Wall time of the BVH build.
     pub build_time: Duration,
+    /// Whether the shade stage prefetches the triangles of hits it will shade next: only
+    /// when triangles and surfaces together exceed [`WORTH_ABOVE_BYTES`].
+    prefetch_hits: bool,
 }
 
 impl World {
@@ -297,7 +301,23 @@ impl World {
             environment: scene.environment.clone(),
             environment_selection,
             build_time,
+            prefetch_hits: tris.len() * (size_of::<Triangle>() + size_of::<Surface>())
+                > WORTH_ABOVE_BYTES,
         })
+    }
+
+    /// Asks the cache for what shading a hit on `triangle` reads (its vertices and its
+    /// surface record), in worlds large enough for that to pay. A hint only.
+    #[inline(always)]
+    pub fn prefetch_hit(&self, triangle: u32) {
+        if !self.prefetch_hits {
+            return;
+        }
+        let i = triangle as usize;
+        if let (Some(t), Some(s)) = (self.triangles.get(i..=i), self.surfaces.get(i..=i)) {
+            prefetch_lines(t);
+            prefetch_lines(s);
+        }
     }
 
     /// The vertices of triangle `index` (BVH order).
