@@ -10,8 +10,9 @@
 //! counters never share a key and neighbouring counters are decorrelated.
 //!
 //! Two samplers share that interface. `independent` hashes (key, dimension). `sobol` draws
-//! the decisions that come in pairs (pixel jitter, point on the light, direction, …) as 2D
-//! points of an Owen-scrambled Sobol sequence (Burley, JCGT 2020: the `sobol_burley`
+//! the camera's and the first bounce's decisions ([`SOBOL_BOUNCES`]) that come in pairs
+//! (pixel jitter, point on the light, direction, …) as 2D points of an Owen-scrambled Sobol
+//! sequence (Burley, JCGT 2020: the `sobol_burley`
 //! crate's sequence, its two dimensions computed without a loop by
 //! [`crate::sobol_pair`]), indexed by the sample index and padded: each pair of dimensions
 //! of each pixel has its own scramble and shuffle, seeded by a hash of (seed, pixel, pair). It is still
@@ -97,9 +98,15 @@ pub fn child_key(key: u64, bounce: u32, child: u32) -> u64 {
 /// 24 bits: every value is exactly representable as an f32 and strictly below 1.
 #[inline(always)]
 pub fn uniform(key: u64, dim: u32) -> f32 {
-    if key & SOBOL_FLAG != 0 && (key as u32) < SOBOL_SAMPLES {
+    if from_sequence(key, dim) {
         return sobol(key, dim);
     }
+    independent(key, dim)
+}
+
+/// The independent sampler's number: a hash of (key, dimension).
+#[inline(always)]
+fn independent(key: u64, dim: u32) -> f32 {
     let bits = mix64(key ^ (u64::from(dim) + 1).wrapping_mul(GOLDEN_GAMMA));
     (bits >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }
@@ -108,12 +115,27 @@ pub fn uniform(key: u64, dim: u32) -> f32 {
 /// [`dim::sobol_pair`]) in one call: the same numbers as two [`uniform`] calls.
 #[inline(always)]
 pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
-    if key & SOBOL_FLAG != 0 && (key as u32) < SOBOL_SAMPLES {
+    if from_sequence(key, dim) {
         let (pair, component) = dim::sobol_pair(dim);
         debug_assert!(component == 0 && dim::sobol_pair(dim + 1) == (pair, 1));
         return sobol_pair(key as u32, sobol_scramble(key, pair)).map(below_one);
     }
     [uniform(key, dim), uniform(key, dim + 1)]
+}
+
+/// Bounces whose decisions the Sobol sampler draws from the sequence (the camera's always
+/// are); deeper bounces take independent numbers. Stratifying the pixel and the first
+/// bounce buys most of what the sequence can: with every bounce drawn from it, the Cornell
+/// box's relMSE at 256 spp was 4 % lower but the render 28 % slower (a pair costs several
+/// hashes and scrambles), so efficiency was 194 against 240 (BENCHMARKS.md).
+pub const SOBOL_BOUNCES: u32 = 1;
+
+/// Whether dimension `dim` of the path with key `key` comes from the Sobol sequence: a
+/// Sobol key, a sample index the sequence covers, and a dimension of the camera or of the
+/// first [`SOBOL_BOUNCES`] bounces.
+#[inline(always)]
+fn from_sequence(key: u64, dim: u32) -> bool {
+    key & SOBOL_FLAG != 0 && (key as u32) < SOBOL_SAMPLES && dim < dim::at_bounce(SOBOL_BOUNCES, 0)
 }
 
 /// The seed of pair `pair`'s scramble and shuffle for the Sobol key `key`.
@@ -231,7 +253,7 @@ mod tests {
             for first in [
                 dim::PIXEL_X,
                 dim::at_bounce(0, dim::LIGHT_U),
-                dim::at_bounce(3, dim::DIRECTION_U),
+                dim::at_bounce(SOBOL_BOUNCES - 1, dim::DIRECTION_U),
             ] {
                 let mut cells = [0u32; 256];
                 for sample in 0..256 {
@@ -244,6 +266,23 @@ mod tests {
                     "pixel {pixel}, dimension {first}"
                 );
             }
+        }
+    }
+
+    /// Beyond the first [`SOBOL_BOUNCES`] bounces a Sobol path draws the independent
+    /// sampler's hash of its key, still a pure function of (seed, pixel, sample, dimension).
+    #[test]
+    fn sobol_paths_draw_independent_numbers_beyond_the_first_bounces() {
+        let key = sample_key(SamplerKind::Sobol, 4, 17, 3);
+        for which in [dim::LIGHT_U, dim::DIRECTION_U, dim::ROULETTE] {
+            let d = dim::at_bounce(SOBOL_BOUNCES, which);
+            assert_eq!(uniform(key, d), independent(key, d));
+            assert_eq!(
+                uniform2(key, d),
+                [independent(key, d), independent(key, d + 1)]
+            );
+            let before = dim::at_bounce(SOBOL_BOUNCES - 1, which);
+            assert_ne!(uniform(key, before), independent(key, before));
         }
     }
 
