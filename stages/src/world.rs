@@ -213,7 +213,9 @@ impl World {
             })
             .collect();
         let start = Instant::now();
-        let padded: Vec<PaddedTriangle> = tris.iter().map(|t| PaddedTriangle(*t)).collect();
+        // References, not copies: at a million triangles a copy is 48 MB to write (and to
+        // fault in) where the references are 8 MB.
+        let padded: Vec<PaddedTriangle> = tris.iter().map(PaddedTriangle).collect();
         let mut core = Duration::ZERO;
         // For bvh8, obvhs's `fast_build` (less PLOC search, less reinsertion): it built the
         // million-triangle mesh in 0.48-0.50 s against 0.57-0.65 s for `medium_build`, and
@@ -412,9 +414,9 @@ impl<'a> ObvhsQuery<'a> {
 /// test's relative error (Ize, "Robust BVH Ray Traversal", JCGT 2013) without a fixed
 /// epsilon.
 #[derive(Clone, Copy, Debug)]
-struct PaddedTriangle(Triangle);
+struct PaddedTriangle<'a>(&'a Triangle);
 
-impl Boundable for PaddedTriangle {
+impl Boundable for PaddedTriangle<'_> {
     fn aabb(&self) -> Aabb {
         let tight = self.0.aabb();
         let magnitude = tight.min.abs().max(tight.max.abs()).max_element();
