@@ -2,7 +2,6 @@
 //! sums one scan line at a time while the encoder asks for them. Materialising all 43
 //! channels first held 357 MB beside the film at 1920×1080 (BENCHMARKS.md, "Peak memory").
 
-use crate::film::variance_of_mean;
 use crate::pixel_sums::{PixelSum, PixelSums};
 use exr::block::lines::LineRefMut;
 use exr::image::write::samples::{SamplesWriter, WritableSamples};
@@ -36,12 +35,8 @@ impl Column {
     /// The pixel's value, as the 4 bytes the channel's sample type stores.
     fn bytes(self, p: PixelSum<'_>) -> [u8; 4] {
         match self {
-            Column::Mean(c) => {
-                ((p.sum[c].to_f64() / f64::from(p.count.max(1))) as f32).to_ne_bytes()
-            }
-            Column::Variance(c) => {
-                (variance_of_mean(p.sum[c].to_f64(), p.sum_sq[c], p.count) as f32).to_ne_bytes()
-            }
+            Column::Mean(c) => p.mean(c).to_ne_bytes(),
+            Column::Variance(c) => p.variance(c).to_ne_bytes(),
             Column::SumWord(c, w) => p.sum[c].to_words()[w].to_ne_bytes(),
             Column::SumSquaresHalf(c, high) => {
                 let bits = p.sum_sq[c].to_bits();

@@ -20,7 +20,7 @@
 //! For the same reason the scan lines are written in increasing order.
 
 use crate::atomic_file::write_atomically_by;
-use crate::film::{Film, variance_of_mean};
+use crate::film::Film;
 use crate::film_channels::{Column, LazyChannel};
 use crate::image::Image;
 use crate::pixel_sums::{PixelSum, PixelSums};
@@ -161,35 +161,28 @@ impl FilmState {
 
     /// Samples per pixel the film holds (NaN or infinite ones included).
     pub fn spp(&self) -> u64 {
-        self.ranges.iter().map(|r| u64::from(r.end - r.start)).sum()
+        self.record().spp()
     }
 
-    /// Each pixel's mean (the exact sum rounded once to f64, divided by the count, rounded
-    /// to f32; 0 where a pixel has no sample).
+    /// Each pixel's mean ([`PixelSum::mean`]).
     pub fn mean(&self) -> Image {
-        let mut image = Image::black(self.width, self.height);
-        for (p, pixel) in image.pixels.iter_mut().enumerate() {
-            *pixel = std::array::from_fn(|c| self.pixel_mean(p, c));
-        }
-        image
-    }
-
-    /// Pixel `p`'s mean in channel `c` ([`Self::mean`]).
-    fn pixel_mean(&self, p: usize, c: usize) -> f32 {
-        (self.sum[p][c].to_f64() / f64::from(self.count[p].max(1))) as f32
-    }
-
-    /// Pixel `p`'s variance of the mean in channel `c` ([`Self::variance_of_mean`]).
-    fn pixel_variance(&self, p: usize, c: usize) -> f32 {
-        variance_of_mean(self.sum[p][c].to_f64(), self.sum_sq[p][c], self.count[p]) as f32
+        self.image_of(|p, c| p.mean(c))
     }
 
     /// Each pixel's variance of the mean per channel, (Σx² − (Σx)²/n) / (n (n − 1)), or 0
-    /// for fewer than 2 samples.
+    /// for fewer than 2 samples ([`PixelSum::variance`]).
     pub fn variance_of_mean(&self) -> Image {
+        self.image_of(|p, c| p.variance(c))
+    }
+
+    /// The image of `value(pixel, channel)` over every pixel.
+    fn image_of(&self, value: impl Fn(PixelSum<'_>, usize) -> f32) -> Image {
         let mut image = Image::black(self.width, self.height);
-        for (p, pixel) in image.pixels.iter_mut().enumerate() {
-            *pixel = std::array::from_fn(|c| self.pixel_variance(p, c));
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let p = self.pixel(x, y);
+                image.set(x, y, std::array::from_fn(|c| value(p, c)));
+            }
         }
         image
     }

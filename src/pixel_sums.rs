@@ -3,7 +3,7 @@
 //! EXR writer reads pixels through it, so that a film is written without first being
 //! copied into row-major order (at 1920×1080 the copy alone is 300 MB).
 
-use crate::film::Film;
+use crate::film::{Film, variance_of_mean};
 use wavepath_stages::exact_sum::ExactSum;
 
 /// One pixel's sums.
@@ -15,6 +15,19 @@ pub struct PixelSum<'a> {
     pub sum_sq: &'a [f64; 3],
     /// Accepted samples.
     pub count: u32,
+}
+
+impl PixelSum<'_> {
+    /// The mean of channel `c`: the exact sum rounded once to f64, divided by the count,
+    /// rounded to f32; 0 where the pixel has no sample.
+    pub fn mean(&self, c: usize) -> f32 {
+        (self.sum[c].to_f64() / f64::from(self.count.max(1))) as f32
+    }
+
+    /// The variance of that mean, s²/n ([`variance_of_mean`]; 0 below 2 samples).
+    pub fn variance(&self, c: usize) -> f32 {
+        variance_of_mean(self.sum[c].to_f64(), self.sum_sq[c], self.count) as f32
+    }
 }
 
 /// A film's per-pixel sums, addressed by image coordinates.
