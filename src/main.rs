@@ -920,11 +920,17 @@ fn compare_command(args: CompareArgs) -> Result<()> {
     print_comparison("all pixels", &all, &args.b);
     print_comparison("lit non-emitter pixels (reference <= 1)", &lit, &args.b);
     if let Some(predicted) = predicted {
+        // Identical images (a render against itself, or two builds that must agree) have
+        // no measured error to put the prediction beside.
+        let share = if all.relmse > 0.0 {
+            format!("{:.1}% of the measured", 100.0 * predicted / all.relmse)
+        } else {
+            "the images are identical: no measured error to compare it with".to_string()
+        };
         println!(
-            "{}'s variance layer predicts relMSE {predicted:.6e} ({:.1}% of the measured; \
+            "{}'s variance layer predicts relMSE {predicted:.6e} ({share}; \
              for an unbiased render near 100%, the rest is bias or the reference's own error)",
             args.a.display(),
-            100.0 * predicted / all.relmse.max(f64::MIN_POSITIVE)
         );
     }
     Ok(())

@@ -17,7 +17,7 @@
 //! (`tests/pipelines.rs`). Shadow rays are queued in the order of the vertices, as the
 //! scalar code queues them.
 
-use crate::lanes3::{Lanes3, PointLanes, offset_origin};
+use crate::lanes3::{Lanes3, PointLanes, load_lanes, offset_origin};
 use crate::lights::{LightTriangle, Lights};
 use crate::queue::{ShadowItem, ShadowQueue};
 use crate::shade::SHADOW_EPSILON;
@@ -163,17 +163,7 @@ impl NeeBatch {
         shadows: &mut ShadowQueue,
     ) {
         let live = (self.len - start).min(LANES);
-        let lanes = |a: &[f32; CAPACITY]| {
-            let mut v = [0.0f32; LANES];
-            if live == LANES {
-                v.copy_from_slice(&a[start..start + LANES]);
-            } else {
-                for (lane, value) in v.iter_mut().enumerate() {
-                    *value = a[start + lane.min(live - 1)];
-                }
-            }
-            f32x8::from(v)
-        };
+        let lanes = |a: &[f32; CAPACITY]| load_lanes(a, start, live);
         let lanes3 = |a: &[[f32; CAPACITY]; 3]| Lanes3 {
             x: lanes(&a[0]),
             y: lanes(&a[1]),

@@ -163,6 +163,22 @@ impl Div<f32x8> for Lanes3 {
     }
 }
 
+/// Lanes of `values[start ..]`: the first `live` (1 to 8) hold the values, the rest repeat
+/// the last live one, so that lanes past a batch's end compute on valid input and are
+/// then ignored.
+#[inline(always)]
+pub fn load_lanes(values: &[f32], start: usize, live: usize) -> f32x8 {
+    let mut v = [0.0f32; 8];
+    if live == 8 {
+        v.copy_from_slice(&values[start..start + 8]);
+    } else {
+        for (lane, value) in v.iter_mut().enumerate() {
+            *value = values[start + lane.min(live - 1)];
+        }
+    }
+    f32x8::from(v)
+}
+
 /// A surface point's lanes: [`crate::surface::SurfacePoint`] without the barycentrics.
 pub struct PointLanes {
     /// The interpolated positions.

@@ -38,6 +38,7 @@ pub mod features;
 pub mod film;
 pub mod generate;
 pub mod intersect;
+pub mod lambertian_bounce;
 pub mod lambertian_nee;
 pub mod lanes3;
 pub mod lights;

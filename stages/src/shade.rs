@@ -26,6 +26,7 @@
 use crate::bsdf::{Bsdf, BsdfSample, kinds};
 use crate::estimator::{Estimator, power_heuristic};
 use crate::features::FeatureSet;
+use crate::lambertian_bounce::{self, BounceBatch, BounceJob};
 use crate::lambertian_nee::{self, NeeBatch, NeeJob};
 use crate::policy::Depth;
 use crate::queue::{
@@ -83,6 +84,10 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     // ([`crate::lambertian_nee`]).
     let mut nee_batch =
         (E::NEE && lambertian_nee::applies(F::KINDS, F::ENVIRONMENT)).then(NeeBatch::new);
+    // And their continuations, where they have no vertex normals.
+    let mut bounce_batch = (!depth.last
+        && lambertian_bounce::applies(F::KINDS, F::SMOOTH, E::UNIFORM_HEMISPHERE))
+    .then(BounceBatch::new);
     let mis = E::MIS && !depth.last;
     let light_share = 1.0 - world.environment_selection;
     for i in 0..paths.len() {
@@ -95,19 +100,21 @@ pub fn shade<E: Estimator, F: FeatureSet>(
         let slot = path.slot;
         let (triangle, t) = (hits.triangle[i], hits.t[i]);
         let gathered = &mut radiance[slot as usize];
-        let vertex = shade_vertex_with::<E, F>(
-            world,
-            depth,
-            &mut path,
-            gathered,
-            triangle,
-            t,
-            nee_batch.as_mut(),
-        );
+        let batches = Batches {
+            nee: nee_batch.as_mut(),
+            bounce: bounce_batch.as_mut(),
+            path: i as u32,
+        };
+        let vertex =
+            shade_vertex_with::<E, F>(world, depth, &mut path, gathered, triangle, t, batches);
         if let Some(batch) = nee_batch.as_mut().filter(|b| b.is_full()) {
             batch.flush(&world.lights, mis, light_share, shadows);
         }
         paths.set(i, path);
+        // After the path's own write, which the continuation overwrites.
+        if let Some(batch) = bounce_batch.as_mut().filter(|b| b.is_full()) {
+            batch.flush(paths);
+        }
         counts.missed += usize::from(vertex.missed);
         counts.texture_lookups += usize::from(vertex.texture_lookup);
         counts.dielectric_events += usize::from(vertex.dielectric);
@@ -120,6 +127,9 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     }
     if let Some(batch) = nee_batch.as_mut() {
         batch.flush(&world.lights, mis, light_share, shadows);
+    }
+    if let Some(batch) = bounce_batch.as_mut() {
+        batch.flush(paths);
     }
     counts.shadow_rays = shadows.len();
     counts
@@ -155,11 +165,27 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     triangle: u32,
     t: f32,
 ) -> Vertex {
-    shade_vertex_with::<E, F>(world, depth, path, radiance, triangle, t, None)
+    let batches = Batches {
+        nee: None,
+        bounce: None,
+        path: 0,
+    };
+    shade_vertex_with::<E, F>(world, depth, path, radiance, triangle, t, batches)
 }
 
-/// [`shade_vertex`], with the NEE of a Lambertian vertex lit by triangles handed to
-/// `nee_batch` (when given) instead of computed here: the batch computes the same shadow ray.
+/// The shade stage's batches, which take over parts of a diffuse vertex's shading: each
+/// computes what the scalar code would, for eight vertices at once.
+struct Batches<'a> {
+    /// Takes the NEE of a Lambertian vertex lit by triangles.
+    nee: Option<&'a mut NeeBatch>,
+    /// Takes the continuation of a Lambertian vertex and writes it into the path queue.
+    bounce: Option<&'a mut BounceBatch>,
+    /// The path's index in the path queue.
+    path: u32,
+}
+
+/// [`shade_vertex`], with parts of a Lambertian vertex's shading handed to `batches`
+/// (where given) instead of computed here.
 #[inline(always)]
 fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     world: &World,
@@ -168,7 +194,7 @@ fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     radiance: &mut Vec3,
     triangle: u32,
     t: f32,
-    nee_batch: Option<&mut NeeBatch>,
+    batches: Batches<'_>,
 ) -> Vertex {
     let mut vertex = Vertex::default();
     let environment_selection = world.environment_selection;
@@ -260,7 +286,7 @@ fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     if E::NEE && !bsdf.is_delta_among::<F>() {
         let u_select = uniform(key, d(dim::LIGHT_SELECT));
         let u_point = Vec2::from(uniform2(key, d(dim::LIGHT_U)));
-        let deferred = match (nee_batch, bsdf) {
+        let deferred = match (batches.nee, bsdf) {
             (Some(batch), Bsdf::Lambertian { reflectance }) if !F::ENVIRONMENT => {
                 batch.push(NeeJob {
                     position: hit.position,
@@ -353,6 +379,20 @@ fn shade_vertex_with<E: Estimator, F: FeatureSet>(
         return vertex;
     }
     let u = Vec2::from(uniform2(key, d(dim::DIRECTION_U)));
+    if let (Some(batch), Bsdf::Lambertian { reflectance }) = (batches.bounce, bsdf) {
+        batch.push(BounceJob {
+            path: batches.path,
+            position: hit.position,
+            error: hit.error,
+            extent: hit.extent,
+            normal,
+            wo_z: wo.z,
+            reflectance,
+            throughput,
+            u,
+        });
+        return vertex;
+    }
     let sample = if E::UNIFORM_HEMISPHERE && !bsdf.is_delta_among::<F>() {
         let mut wi = uniform_hemisphere(u);
         if wo.z < 0.0 {

@@ -8,16 +8,46 @@
 //! there (0.86; libm's `sincosf` 0.53, measured against f64 in the tests below).
 
 use std::f32::consts::FRAC_PI_4;
+use wide::f32x8;
+
+/// Cephes' `sinf` kernel: sin x ≈ x + x·z·(S2 + z·(S1 + z·S0)), z = x².
+const SIN: [f32; 3] = [-1.951_529_6e-4, 8.332_161e-3, -1.666_665_5e-1];
+/// Cephes' `cosf` kernel: cos x ≈ 1 − z/2 + z²·(C2 + z·(C1 + z·C0)), z = x².
+const COS: [f32; 3] = [2.443_315_7e-5, -1.388_731_6e-3, 4.166_664_6e-2];
 
 /// (sin x, cos x) for |x| ≤ π/4 (beyond, the error grows).
 #[inline(always)]
 pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
     let z = x * x;
-    let sin = (((-1.951_529_6e-4f32).mul_add(z, 8.332_161e-3)).mul_add(z, -1.666_665_5e-1) * z)
-        .mul_add(x, x);
-    let cos = ((2.443_315_7e-5f32.mul_add(z, -1.388_731_6e-3)).mul_add(z, 4.166_664_6e-2) * z)
-        .mul_add(z, (-0.5f32).mul_add(z, 1.0));
+    let sin = ((SIN[0].mul_add(z, SIN[1])).mul_add(z, SIN[2]) * z).mul_add(x, x);
+    let cos =
+        ((COS[0].mul_add(z, COS[1])).mul_add(z, COS[2]) * z).mul_add(z, (-0.5f32).mul_add(z, 1.0));
     (sin, cos)
+}
+
+/// [`sin_cos_quarter`] in eight lanes, bit for bit: the polynomials' fused multiply-adds
+/// are the CPU's FMA instructions where the build targets them (x86-64-v3, the default);
+/// a build without FMA, where `wide` would round the product and the sum apart, runs the
+/// scalar code lane by lane instead.
+#[inline(always)]
+pub fn sin_cos_quarter_lanes(x: f32x8) -> (f32x8, f32x8) {
+    #[cfg(target_feature = "fma")]
+    {
+        let c = f32x8::splat;
+        let z = x * x;
+        let sin = ((c(SIN[0]).mul_add(z, c(SIN[1]))).mul_add(z, c(SIN[2])) * z).mul_add(x, x);
+        let cos = ((c(COS[0]).mul_add(z, c(COS[1]))).mul_add(z, c(COS[2])) * z)
+            .mul_add(z, c(-0.5).mul_add(z, f32x8::ONE));
+        (sin, cos)
+    }
+    #[cfg(not(target_feature = "fma"))]
+    {
+        let lanes = x.to_array().map(sin_cos_quarter);
+        (
+            f32x8::from(lanes.map(|(s, _)| s)),
+            f32x8::from(lanes.map(|(_, c)| c)),
+        )
+    }
 }
 
 /// (sin 2πu, cos 2πu) for u in [0, 1] (a fraction of a turn, as the warps draw angles).
@@ -39,6 +69,23 @@ pub fn sin_cos_turns(u: f32) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lanes_give_the_scalar_bits() {
+        let n = 1 << 16;
+        for chunk in 0..n / 8 {
+            let x: [f32; 8] = std::array::from_fn(|lane| {
+                let i = chunk * 8 + lane;
+                FRAC_PI_4 * (2.0 * i as f32 / n as f32 - 1.0)
+            });
+            let (s, c) = sin_cos_quarter_lanes(f32x8::from(x));
+            for (lane, x) in x.into_iter().enumerate() {
+                let (ss, cc) = sin_cos_quarter(x);
+                assert_eq!(s.to_array()[lane].to_bits(), ss.to_bits(), "sin {x}");
+                assert_eq!(c.to_array()[lane].to_bits(), cc.to_bits(), "cos {x}");
+            }
+        }
+    }
 
     /// The largest error, in units of f32 epsilon, of `f` against the exact (f64) sine
     /// and cosine at 2^20 + 1 points of [lo, hi], with `angle` mapping a point to radians.

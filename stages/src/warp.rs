@@ -55,13 +55,17 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
         return Vec2::ZERO;
     }
     // θ = (π/4)(y/x), or π/2 − (π/4)(x/y) nearer the y axis, whose sine and cosine are the
-    // cosine and sine of (π/4)(x/y): either way one angle in [−π/4, π/4].
-    if o.x.abs() > o.y.abs() {
-        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (o.y / o.x));
-        Vec2::new(o.x * c, o.x * s)
+    // cosine and sine of (π/4)(x/y): either way one angle in [−π/4, π/4]. Which axis is
+    // nearer is a coin flip per sample, so it selects values instead of taking a branch
+    // the CPU would mispredict half the time.
+    let x_major = o.x.abs() > o.y.abs();
+    let (major, minor) = if x_major { (o.x, o.y) } else { (o.y, o.x) };
+    let (s, c) = sin_cos_quarter(FRAC_PI_4 * (minor / major));
+    let (along, across) = (major * c, major * s);
+    if x_major {
+        Vec2::new(along, across)
     } else {
-        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (o.x / o.y));
-        Vec2::new(o.y * s, o.y * c)
+        Vec2::new(across, along)
     }
 }
 
