@@ -17,11 +17,11 @@
 //! (`tests/pipelines.rs`). Shadow rays are queued in the order of the vertices, as the
 //! scalar code queues them.
 
+use crate::hit_lanes::point_from_barycentric;
 use crate::lanes3::{Lanes3, PointLanes, load_lanes, offset_origin};
 use crate::lights::{LightTriangle, Lights};
 use crate::queue::{ShadowItem, ShadowQueue};
 use crate::shade::SHADOW_EPSILON;
-use crate::surface::gamma;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 use wide::f32x8;
@@ -184,19 +184,8 @@ impl NeeBatch {
         let su = lanes(&self.u_point[0]).sqrt();
         let b1 = lanes(&self.u_point[1]) * su;
         let b2 = f32x8::ONE - su;
-        let e1 = v1 - v0;
-        let e2 = v2 - v0;
-        let d1 = e1.scale(b1);
-        let d2 = e2.scale(b2);
-        let light_position = v0 + (d1 + d2);
-        let light_extent = e1.abs().max(e2.abs()).max((v2 - v1).abs()).max_element();
-        let light_point = PointLanes {
-            position: light_position,
-            error: light_position.abs().scale(f32x8::splat(gamma(1)))
-                + (d1.abs() + d2.abs()).scale(f32x8::splat(gamma(5)))
-                + Lanes3::splat(Vec3::splat(gamma(16))).scale(light_extent),
-            extent: light_extent,
-        };
+        let (light_point, _) = point_from_barycentric(v0, v1, v2, b1, b2);
+        let light_position = light_point.position;
         let pdf_area = (f32x8::splat(0.2126) * emission.x
             + f32x8::splat(0.7152) * emission.y
             + f32x8::splat(0.0722) * emission.z)

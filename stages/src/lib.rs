@@ -37,6 +37,7 @@ pub mod exact_sum;
 pub mod features;
 pub mod film;
 pub mod generate;
+pub mod hit_lanes;
 pub mod intersect;
 pub mod lambertian_bounce;
 pub mod lambertian_nee;

@@ -26,6 +26,7 @@
 use crate::bsdf::{Bsdf, BsdfSample, kinds};
 use crate::estimator::{Estimator, power_heuristic};
 use crate::features::FeatureSet;
+use crate::hit_lanes::{self, HitPoints};
 use crate::lambertian_bounce::{self, BounceBatch, BounceJob};
 use crate::lambertian_nee::{self, NeeBatch, NeeJob};
 use crate::policy::Depth;
@@ -90,7 +91,12 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     .then(BounceBatch::new);
     let mis = E::MIS && !depth.last;
     let light_share = 1.0 - world.environment_selection;
-    for i in 0..paths.len() {
+    let mut hit_points = HitPoints::new();
+    let n = paths.len();
+    for i in 0..n {
+        if i % hit_lanes::CHUNK == 0 {
+            hit_points.compute(world, paths, hits, i, hit_lanes::CHUNK.min(n - i));
+        }
         // The queue says which triangles come next, which a per-path loop cannot know: in
         // a large mesh their records are cache misses worth starting early.
         if i + HIT_LOOKAHEAD < paths.len() {
@@ -101,6 +107,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
         let (triangle, t) = (hits.triangle[i], hits.t[i]);
         let gathered = &mut radiance[slot as usize];
         let batches = Batches {
+            hit: Some(hit_points.get(i)),
             nee: nee_batch.as_mut(),
             bounce: bounce_batch.as_mut(),
             path: i as u32,
@@ -166,6 +173,7 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     t: f32,
 ) -> Vertex {
     let batches = Batches {
+        hit: None,
         nee: None,
         bounce: None,
         path: 0,
@@ -176,6 +184,8 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
 /// The shade stage's batches, which take over parts of a diffuse vertex's shading: each
 /// computes what the scalar code would, for eight vertices at once.
 struct Batches<'a> {
+    /// The hit point, computed ahead with those of its neighbours in the queue.
+    hit: Option<SurfacePoint>,
     /// Takes the NEE of a Lambertian vertex lit by triangles.
     nee: Option<&'a mut NeeBatch>,
     /// Takes the continuation of a Lambertian vertex and writes it into the path queue.
@@ -213,7 +223,9 @@ fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     let throughput = path.throughput;
     let surface = world.surfaces[triangle as usize];
     let material = world.materials[surface.material as usize];
-    let hit = hit_point(world.vertices(triangle), path.origin, ray_direction);
+    let hit = batches
+        .hit
+        .unwrap_or_else(|| hit_point(world.vertices(triangle), path.origin, ray_direction));
     let bsdf = match (F::TEXTURES, material.texture, &world.texcoords) {
         (true, Some(texture), Some(uvs)) => {
             let [a, b, c] = uvs[triangle as usize];

@@ -58,8 +58,11 @@ pub fn hit_point(v: [Vec3; 3], origin: Vec3, direction: Vec3) -> SurfacePoint {
     let inv_det = 1.0 / e1.dot(p);
     let s = origin - v[0];
     let q = s.cross(e1);
-    // Clamping keeps the point on the triangle when the hit grazed an edge.
-    let b1 = (s.dot(p) * inv_det).clamp(0.0, 1.0);
+    // Clamping keeps the point on the triangle when the hit grazed an edge. A ray in the
+    // triangle's plane has no barycentrics (0 · ∞): a NaN b1 would make 1 − b1 a NaN bound,
+    // on which `f32::clamp` panics, so it counts as 0 (b2 stays NaN, and so does the point).
+    let b1 = s.dot(p) * inv_det;
+    let b1 = if b1.is_nan() { 0.0 } else { b1.clamp(0.0, 1.0) };
     let b2 = (direction.dot(q) * inv_det).clamp(0.0, 1.0 - b1);
     point_from_barycentric(v, b1, b2)
 }
@@ -119,6 +122,14 @@ pub fn offset_origin(point: &SurfacePoint, normal: Vec3, towards: Vec3) -> Vec3 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_ray_in_the_triangles_plane_gives_a_nan_point_not_a_panic() {
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let p = hit_point(v, Vec3::new(-1.0, 0.0, 0.0), Vec3::X);
+        assert_eq!(p.barycentric.y, 0.0);
+        assert!(p.position.is_nan());
+    }
 
     #[test]
     fn hit_point_matches_ray_parameter() {
