@@ -181,8 +181,9 @@ pub fn shade_vertex<E: Estimator, F: FeatureSet>(
     shade_vertex_with::<E, F>(world, depth, path, radiance, triangle, t, batches)
 }
 
-/// The shade stage's batches, which take over parts of a diffuse vertex's shading: each
-/// computes what the scalar code would, for eight vertices at once.
+/// What the shade stage computes for many vertices at once instead of one at a time: every
+/// vertex's hit point, and the NEE and the continuation of diffuse ones. Each gives the
+/// scalar code's bits. The per-path loop passes none of them.
 struct Batches<'a> {
     /// The hit point, computed ahead with those of its neighbours in the queue.
     hit: Option<SurfacePoint>,
