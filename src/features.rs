@@ -7,8 +7,8 @@ use serde::Serialize;
 use wavepath_stages::bsdf::kinds;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
-use wavepath_stages::lambertian_nee;
 use wavepath_stages::world::World;
+use wavepath_stages::{lambertian_bounce, lambertian_nee};
 
 /// A stage or kernel feature the scene's pipeline does without.
 #[derive(Clone, Debug, Serialize, PartialEq, Eq)]
@@ -44,12 +44,31 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
         );
     }
     let lanes_nee = "shade: NEE of diffuse vertices in 8 lanes";
+    let lanes_bounce = "shade: continuations of diffuse vertices in 8 lanes";
     if !settings.specialize {
         push(
             lanes_nee,
             "general kernels (--no-specialize): NEE is scalar",
         );
+        push(
+            lanes_bounce,
+            "general kernels (--no-specialize): continuations are scalar",
+        );
         return out;
+    }
+    let uniform_hemisphere = matches!(
+        settings.estimator,
+        EstimatorKind::Lecture | EstimatorKind::Branching | EstimatorKind::HemisphereOnly
+    );
+    if !lambertian_bounce::applies(scene.kind_mask(), scene.smooth, uniform_hemisphere) {
+        let reason = if !kinds::has(scene.kind_mask(), kinds::LAMBERTIAN) {
+            "no diffuse material"
+        } else if scene.smooth {
+            "vertex normals: continuations are scalar"
+        } else {
+            "the estimator samples the uniform hemisphere: continuations are scalar"
+        };
+        push(lanes_bounce, reason);
     }
     if matches!(
         settings.estimator,

@@ -189,8 +189,9 @@ fn stats_json_lists_stages_and_what_the_scene_left_out() {
         "{left:?}"
     );
     assert!(
-        !left.contains(&"shade: NEE of diffuse vertices in 8 lanes"),
-        "the diffuse Cornell box runs NEE in lanes: {left:?}"
+        !left.contains(&"shade: NEE of diffuse vertices in 8 lanes")
+            && !left.contains(&"shade: continuations of diffuse vertices in 8 lanes"),
+        "the diffuse Cornell box runs NEE and continuations in lanes: {left:?}"
     );
     assert_eq!(stats["paths"], 16 * 16 * 2);
 }

@@ -4,8 +4,8 @@
 //! diffuse vertex's shade is its continuation: the concentric disk (a division and two
 //! polynomials), the square root that lifts it onto the hemisphere, the shading frame
 //! (another division), the direction in world space and the new ray's origin offset out of
-//! the hit point's error box. In scenes whose materials are all Lambertian and have no
-//! vertex normals, the shade stage collects each vertex's inputs ([`BounceJob`]) and this
+//! the hit point's error box. In scenes with Lambertian materials and without vertex
+//! normals, the shade stage collects each diffuse vertex's inputs ([`BounceJob`]) and this
 //! kernel runs that chain for eight vertices in the lanes of one set of registers, writing
 //! the continuations into the path queue. A per-path loop cannot: it has one vertex at a
 //! time.
@@ -30,11 +30,14 @@ const LANES: usize = 8;
 
 /// Whether shade kernels compiled for the BSDF kinds `kinds` (a [`crate::bsdf::kinds`]
 /// mask), with or without vertex normals (`smooth`), and for an estimator that samples the
-/// BSDF or the uniform hemisphere (`uniform_hemisphere`), hand their continuations to this
-/// kernel: only where every material is Lambertian, there are no vertex normals (whose
-/// check against the true surface stays in the scalar code) and directions follow the BSDF.
+/// BSDF or the uniform hemisphere (`uniform_hemisphere`), hand the continuations of their
+/// Lambertian vertices to this kernel: wherever there are Lambertian materials, no vertex
+/// normals (whose check against the true surface stays in the scalar code) and directions
+/// follow the BSDF. In scenes with other materials too, only the Lambertian vertices come
+/// here; the order in which paths get their continuations does not matter, since each
+/// vertex writes only its own path.
 pub const fn applies(kinds: u8, smooth: bool, uniform_hemisphere: bool) -> bool {
-    kinds == crate::bsdf::kinds::LAMBERTIAN && !smooth && !uniform_hemisphere
+    crate::bsdf::kinds::has(kinds, crate::bsdf::kinds::LAMBERTIAN) && !smooth && !uniform_hemisphere
 }
 
 /// What the continuation of one diffuse vertex needs.

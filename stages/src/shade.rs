@@ -85,7 +85,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     // ([`crate::lambertian_nee`]).
     let mut nee_batch =
         (E::NEE && lambertian_nee::applies(F::KINDS, F::ENVIRONMENT)).then(NeeBatch::new);
-    // And their continuations, where they have no vertex normals.
+    // The continuations of diffuse vertices (in any scene without vertex normals) too.
     let mut bounce_batch = (!depth.last
         && lambertian_bounce::applies(F::KINDS, F::SMOOTH, E::UNIFORM_HEMISPHERE))
     .then(BounceBatch::new);
