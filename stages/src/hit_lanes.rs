@@ -132,8 +132,8 @@ impl HitPoints {
         self.start = start;
         for group in (0..len).step_by(LANES) {
             let live = (len - group).min(LANES);
-            // Lanes past the chunk's end repeat its last path; a miss takes triangle 0's
-            // vertices (a world has at least one triangle wherever anything is hit).
+            // Lanes past the chunk's end repeat its last path; a miss has no triangle, so
+            // its lane computes on zeros (a NaN point that shading never reads).
             let path = |lane: usize| start + group + lane.min(live - 1);
             let vertices: [[Vec3; 3]; LANES] = std::array::from_fn(|lane| {
                 let triangle = hits.triangle[path(lane)];
