@@ -15,7 +15,7 @@
 //! stage's update of the path) operation for operation, so the paths, and the images, are
 //! bit-identical to the per-path loop's (`tests/pipelines.rs`).
 
-use crate::lanes3::{Lanes3, PointLanes, load_lanes, offset_origin};
+use crate::lanes3::{Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin};
 use crate::queue::PathQueue;
 use crate::sincos::sin_cos_quarter_lanes;
 use glam::{Vec2, Vec3};
@@ -142,11 +142,7 @@ impl BounceBatch {
     fn run_lanes(&self, start: usize, paths: &mut PathQueue) {
         let live = (self.len - start).min(LANES);
         let lanes = |a: &[f32; CAPACITY]| load_lanes(a, start, live);
-        let lanes3 = |a: &[[f32; CAPACITY]; 3]| Lanes3 {
-            x: lanes(&a[0]),
-            y: lanes(&a[1]),
-            z: lanes(&a[2]),
-        };
+        let lanes3 = |a: &[[f32; CAPACITY]; 3]| load_lanes3(a, start, live);
 
         // cosine_hemisphere(u): concentric_disk, then z = √(1 − |d|²).
         let (one, zero) = (f32x8::ONE, f32x8::ZERO);

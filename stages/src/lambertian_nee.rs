@@ -18,7 +18,7 @@
 //! scalar code queues them.
 
 use crate::hit_lanes::point_from_barycentric;
-use crate::lanes3::{Lanes3, PointLanes, load_lanes, offset_origin};
+use crate::lanes3::{Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin};
 use crate::lights::{LightTriangle, Lights};
 use crate::queue::{ShadowItem, ShadowQueue};
 use crate::shade::SHADOW_EPSILON;
@@ -164,11 +164,7 @@ impl NeeBatch {
     ) {
         let live = (self.len - start).min(LANES);
         let lanes = |a: &[f32; CAPACITY]| load_lanes(a, start, live);
-        let lanes3 = |a: &[[f32; CAPACITY]; 3]| Lanes3 {
-            x: lanes(&a[0]),
-            y: lanes(&a[1]),
-            z: lanes(&a[2]),
-        };
+        let lanes3 = |a: &[[f32; CAPACITY]; 3]| load_lanes3(a, start, live);
         let triangles = lights.triangles();
         let chosen: [&LightTriangle; LANES] =
             std::array::from_fn(|lane| &triangles[self.light[start + lane.min(live - 1)] as usize]);

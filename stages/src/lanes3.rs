@@ -179,6 +179,16 @@ pub fn load_lanes(values: &[f32], start: usize, live: usize) -> f32x8 {
     f32x8::from(v)
 }
 
+/// [`load_lanes`] of each coordinate column of a structure-of-arrays batch.
+#[inline(always)]
+pub fn load_lanes3<const N: usize>(columns: &[[f32; N]; 3], start: usize, live: usize) -> Lanes3 {
+    Lanes3 {
+        x: load_lanes(&columns[0], start, live),
+        y: load_lanes(&columns[1], start, live),
+        z: load_lanes(&columns[2], start, live),
+    }
+}
+
 /// A surface point's lanes: [`crate::surface::SurfacePoint`] without the barycentrics.
 pub struct PointLanes {
     /// The interpolated positions.

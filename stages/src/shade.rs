@@ -99,7 +99,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
         }
         // The queue says which triangles come next, which a per-path loop cannot know: in
         // a large mesh their records are cache misses worth starting early.
-        if i + HIT_LOOKAHEAD < paths.len() {
+        if i + HIT_LOOKAHEAD < n {
             world.prefetch_hit(hits.triangle[i + HIT_LOOKAHEAD]);
         }
         let mut path = paths.get(i);
