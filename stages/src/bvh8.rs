@@ -6,7 +6,7 @@
 //! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
 //! nodes below it until it has eight children, and each leaf of the binary BVH (at most
 //! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet, or two
-//! for more than four triangles. A million-triangle mesh's leaves hold 2.8 triangles on
+//! for more than four triangles ([`collapse`], on every core). A million-triangle mesh's leaves hold 2.8 triangles on
 //! average: in 4-lane packets of 160 bytes rather than 8-lane ones of 320 they take half the
 //! memory (Embree's BVH8 has 4-wide triangle blocks for the same reason). Only one packet
 //! width is compiled: with both, every specialised kernel's inlined traversal held two leaf
@@ -26,13 +26,13 @@
 //! that the exact ray meets, and the leaves' test is watertight: no ray slips through a
 //! closed mesh (`tests/watertight.rs`).
 
-use crate::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
+mod collapse;
+
+use crate::prefetch::prefetch_lines;
 use crate::traversal_stack::TraversalStack;
 use crate::triangle_packet::{PacketRay, TrianglePacket};
 use glam::{Vec3, Vec3A};
-use obvhs::bvh2::Bvh2;
 use obvhs::faststack::{FastStack, HeapStack};
-use obvhs::triangle::Triangle;
 use wide::{f32x4, f32x8};
 
 /// The most triangles a leaf holds: two packets.
@@ -169,68 +169,6 @@ impl SlabRay {
 }
 
 impl Bvh8 {
-    /// Collapses `bvh2` (built over `triangles`, in their input order) into an 8-wide BVH.
-    /// Returns it and the order in which the world must store its triangles: the BVH's
-    /// triangle `i` is input triangle `order[i]`.
-    pub fn from_bvh2(bvh2: &Bvh2, triangles: &[Triangle]) -> (Self, Vec<u32>) {
-        // A binary tree of n nodes has (n + 1) / 2 leaves, each one packet here, and a wide
-        // node has at least two children. Reserving up front saves the copies of growing
-        // the arrays (a third of the collapse's time at a million triangles).
-        let leaves = bvh2.nodes.len().div_ceil(2);
-        let mut nodes = Vec::with_capacity(leaves / 2 + 1);
-        nodes.push(Node::empty());
-        let mut packets = Vec::with_capacity(leaves);
-        let mut order = Vec::with_capacity(triangles.len());
-        // (binary node to expand, wide node it fills, depth of that wide node)
-        let mut work = vec![(0usize, 0usize, 0usize)];
-        let mut max_depth = 0;
-        if bvh2.nodes.is_empty() {
-            return (
-                Self {
-                    nodes,
-                    packets,
-                    stack_size: 1,
-                    prefetch: false,
-                },
-                order,
-            );
-        }
-        if becomes_leaf(bvh2, 0) {
-            // The whole scene is one leaf, under a root with one child.
-            let leaf = gather_leaf(bvh2, 0, triangles, &mut order, &mut packets);
-            let root = &bvh2.nodes[0].aabb;
-            nodes[0].set_child(0, root.min, root.max, leaf);
-            work.clear();
-        }
-        while let Some((binary, wide, depth)) = work.pop() {
-            max_depth = max_depth.max(depth);
-            let children = widest_children(bvh2, binary);
-            for (slot, &child) in children.iter().enumerate() {
-                let aabb = bvh2.nodes[child].aabb;
-                let reference = if becomes_leaf(bvh2, child) {
-                    gather_leaf(bvh2, child, triangles, &mut order, &mut packets)
-                } else {
-                    nodes.push(Node::empty());
-                    work.push((child, nodes.len() - 1, depth + 1));
-                    (nodes.len() - 1) as u32
-                };
-                nodes[wide].set_child(slot, aabb.min, aabb.max, reference);
-            }
-        }
-        let stack_size = 7 * (max_depth + 1) + 1;
-        let bytes =
-            nodes.len() * size_of::<Node>() + packets.len() * size_of::<TrianglePacket<f32x4>>();
-        (
-            Self {
-                nodes,
-                packets,
-                stack_size,
-                prefetch: bytes > WORTH_ABOVE_BYTES,
-            },
-            order,
-        )
-    }
-
     /// Closest hit of the ray from `origin` along `direction` within (0, `t_max`]:
     /// (distance in units of the direction's length, triangle index), or `None`.
     #[inline(always)]
@@ -460,79 +398,33 @@ impl Bvh8 {
 /// The ray as the leaves' packet test needs it.
 type LeafRay = PacketRay<f32x4>;
 
-/// Whether node `n` of `bvh2` becomes one leaf packet: where obvhs's SAH collapse made it a
-/// leaf (at most [`LEAF_TRIANGLES`] triangles). Merging every subtree of at most eight
-/// triangles instead was 4-10 % slower: it puts far-apart triangles (two walls of a room)
-/// under one large box that most rays enter.
-fn becomes_leaf(bvh2: &Bvh2, n: usize) -> bool {
-    bvh2.nodes[n].prim_count > 0
-}
-
-/// Up to eight nodes under inner node `binary` that cover it: its two children, then
-/// repeatedly the largest-area one that is not a leaf replaced by its two children.
-fn widest_children(bvh2: &Bvh2, binary: usize) -> Vec<usize> {
-    let node = &bvh2.nodes[binary];
-    let mut children = vec![node.first_index as usize, node.first_index as usize + 1];
-    while children.len() < 8 {
-        let splittable = children
-            .iter()
-            .enumerate()
-            .filter(|&(_, &c)| !becomes_leaf(bvh2, c))
-            .max_by(|a, b| {
-                let area = |c: usize| bvh2.nodes[c].aabb.half_area();
-                area(*a.1).total_cmp(&area(*b.1))
-            })
-            .map(|(i, _)| i);
-        let Some(i) = splittable else { break };
-        let split = &bvh2.nodes[children[i]];
-        children[i] = split.first_index as usize;
-        children.push(split.first_index as usize + 1);
-    }
-    children
-}
-
-/// Appends the triangles of leaf `binary` of `bvh2` to `order` as one new packet, or two if
-/// they do not fit one; returns the leaf's child reference.
-fn gather_leaf(
-    bvh2: &Bvh2,
-    binary: usize,
-    triangles: &[Triangle],
-    order: &mut Vec<u32>,
-    packets: &mut Vec<TrianglePacket<f32x4>>,
-) -> ChildRef {
-    let node = &bvh2.nodes[binary];
-    debug_assert!(becomes_leaf(bvh2, binary));
-    let first = order.len();
-    let start = node.first_index as usize;
-    order.extend_from_slice(&bvh2.primitive_indices[start..start + node.prim_count as usize]);
-    let mut members = [Triangle::default(); LEAF_TRIANGLES];
-    for (member, &i) in members.iter_mut().zip(&order[first..]) {
-        *member = triangles[i as usize];
-    }
-    let members = &members[..order.len() - first];
-    let index = packets.len() as u32;
-    for (k, chunk) in members.chunks(PACKET_TRIANGLES).enumerate() {
-        let chunk_first = (first + k * PACKET_TRIANGLES) as u32;
-        packets.push(TrianglePacket::new(chunk_first, chunk));
-    }
-    if members.len() <= PACKET_TRIANGLES {
-        LEAF | index
-    } else {
-        LEAF | TWO_PACKETS | index
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::test_support::lcg;
     use crate::watertight::ShearedRay;
     use obvhs::BvhBuildParams;
+    use obvhs::bvh2::Bvh2;
     use obvhs::bvh2::builder::build_bvh2;
+    use obvhs::triangle::Triangle;
 
     /// A soup of small random triangles in [-1, 1]³, the BVH over it, and the triangles
     /// in the BVH's order.
-    fn soup(count: usize, seed: u64) -> (Bvh8, Vec<Triangle>) {
+    pub(super) fn soup(count: usize, seed: u64) -> (Bvh8, Vec<Triangle>) {
+        let (bvh2, triangles) = soup_bvh2(count, seed);
+        let (bvh, order) = Bvh8::from_bvh2(&bvh2, &triangles);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(
+            sorted,
+            (0..count as u32).collect::<Vec<_>>(),
+            "a permutation"
+        );
+        (bvh, order.iter().map(|&i| triangles[i as usize]).collect())
+    }
+
+    /// The soup's triangles in their input order and obvhs's binary BVH over them.
+    pub(super) fn soup_bvh2(count: usize, seed: u64) -> (Bvh2, Vec<Triangle>) {
         let mut s = seed;
         let triangles: Vec<Triangle> = (0..count)
             .map(|_| {
@@ -547,15 +439,7 @@ mod tests {
             .collect();
         let mut time = std::time::Duration::ZERO;
         let bvh2 = build_bvh2(&triangles, BvhBuildParams::medium_build(), &mut time);
-        let (bvh, order) = Bvh8::from_bvh2(&bvh2, &triangles);
-        let mut sorted = order.clone();
-        sorted.sort_unstable();
-        assert_eq!(
-            sorted,
-            (0..count as u32).collect::<Vec<_>>(),
-            "a permutation"
-        );
-        (bvh, order.iter().map(|&i| triangles[i as usize]).collect())
+        (bvh2, triangles)
     }
 
     #[test]

@@ -91,8 +91,9 @@ lanes_of_wide!(f32x4, 4; simd_eq, simd_lt, simd_gt, simd_ge, simd_le);
 lanes_of_wide!(f32x8, 8; simd_eq, simd_lt, simd_gt, simd_ge, simd_le);
 
 /// Up to `V::LANES` triangles, structure-of-arrays: `vertex[k][axis]` holds coordinate
-/// `axis` of vertex `k` of every lane's triangle.
-#[derive(Clone, Copy, Debug)]
+/// `axis` of vertex `k` of every lane's triangle. The default is a placeholder that holds
+/// none (`count` 0), for arrays filled afterwards.
+#[derive(Clone, Copy, Debug, Default)]
 pub struct TrianglePacket<V> {
     vertex: [[V; 3]; 3],
     /// Index of lane 0's triangle; lane `i` holds triangle `first + i`.
