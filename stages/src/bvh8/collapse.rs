@@ -5,14 +5,15 @@
 //! SAH collapse) becomes one packet, or two for more than four triangles.
 //!
 //! The wide nodes of the top levels are made first, one at a time; the subtrees below them
-//! (at least [`PARALLEL_SUBTREES`] where the tree has them) are then collapsed in parallel, each into its own
-//! contiguous run of nodes, packets and triangles. A first parallel pass counts each
-//! subtree's nodes and packets so that every subtree writes straight into its place in the
-//! final arrays. On one core the collapse of a million triangles took 125 ms, a third of it
-//! in first-touch page faults of the 68 MB it writes (2.4 µs per 4 KiB page on the
-//! benchmark machine), and both halve on two cores (BENCHMARKS.md). The result does not
-//! depend on the number of threads: the subtrees and their places are fixed before the
-//! parallel passes.
+//! (at least [`PARALLEL_SUBTREES`] where the tree has them) are then collapsed in parallel,
+//! each into its own contiguous run of nodes, packets and triangles. A first parallel pass
+//! counts each subtree's nodes, packets and triangles; the final arrays are then filled with
+//! placeholders in parallel, which spreads their first-touch page faults over the cores (a
+//! third of the serial collapse's 125 ms for a million triangles: 2.4 µs per 4 KiB page on
+//! the benchmark machine); a second parallel pass writes each subtree into its run. On two
+//! cores the collapse takes 82–101 ms (BENCHMARKS.md, "The BVH collapse on both cores"). The
+//! result does not depend on the number of threads: the subtrees and their places are fixed
+//! before the parallel passes.
 
 use super::{Bvh8, ChildRef, LEAF, LEAF_TRIANGLES, Node, PACKET_TRIANGLES, TWO_PACKETS};
 use crate::prefetch::WORTH_ABOVE_BYTES;
