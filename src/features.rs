@@ -56,10 +56,7 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
         );
         return out;
     }
-    let uniform_hemisphere = matches!(
-        settings.estimator,
-        EstimatorKind::Lecture | EstimatorKind::Branching | EstimatorKind::HemisphereOnly
-    );
+    let uniform_hemisphere = settings.estimator.samples_uniform_hemisphere();
     if !lambertian_bounce::applies(scene.kind_mask(), scene.smooth, uniform_hemisphere) {
         let reason = if !kinds::has(scene.kind_mask(), kinds::LAMBERTIAN) {
             "no diffuse material"
@@ -70,10 +67,7 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
         };
         push(lanes_bounce, reason);
     }
-    if matches!(
-        settings.estimator,
-        EstimatorKind::Bsdf | EstimatorKind::HemisphereOnly
-    ) {
+    if !settings.estimator.has_nee() {
         push(lanes_nee, "the estimator has no NEE");
     } else if !lambertian_nee::applies(scene.kind_mask(), scene.environment) {
         let reason = if scene.environment {

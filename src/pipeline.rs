@@ -26,9 +26,7 @@ use wavepath_stages::accumulate::accumulate;
 use wavepath_stages::branch::branch;
 use wavepath_stages::compact::compact;
 use wavepath_stages::escape::escape;
-use wavepath_stages::estimator::{
-    BsdfOnly, Cosine, Estimator, EstimatorKind, HemisphereOnly, Lecture, MAX_VERTICES, Mis,
-};
+use wavepath_stages::estimator::{Estimator, EstimatorKind, KernelVisitor, MAX_VERTICES};
 use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch};
 use wavepath_stages::film::FilmTile;
 use wavepath_stages::generate::{BatchSamples, generate};
@@ -409,17 +407,7 @@ pub fn render_samples(
                     samples,
                     scratch: &mut guard,
                 };
-                match settings.estimator {
-                    EstimatorKind::Lecture | EstimatorKind::Branching => {
-                        batch.run_with::<Lecture>(features)
-                    }
-                    EstimatorKind::Cosine | EstimatorKind::Whitted | EstimatorKind::Direct => {
-                        batch.run_with::<Cosine>(features)
-                    }
-                    EstimatorKind::Mis => batch.run_with::<Mis>(features),
-                    EstimatorKind::Bsdf => batch.run_with::<BsdfOnly>(features),
-                    EstimatorKind::HemisphereOnly => batch.run_with::<HemisphereOnly>(features),
-                }
+                settings.estimator.with_kernel(RunBatch { batch, features });
             });
         });
         next_sample = first + samples;
@@ -453,6 +441,19 @@ pub fn render_samples(
         paths,
         next_sample,
     })
+}
+
+/// Runs a batch with the estimator kernel chosen at run time.
+struct RunBatch<'a> {
+    batch: Batch<'a>,
+    features: SceneFeatures,
+}
+
+impl KernelVisitor for RunBatch<'_> {
+    type Output = ();
+    fn visit<E: Estimator>(self) {
+        self.batch.run_with::<E>(self.features);
+    }
 }
 
 /// One batch: samples `first .. first + samples` of every pixel of `tile`.

@@ -178,6 +178,25 @@ pub fn power_heuristic(pdf: f32, other: f32) -> f32 {
     if a + b > 0.0 { a / (a + b) } else { 0.0 }
 }
 
+/// Code generic over an estimator kernel, run for the kernel an [`EstimatorKind`] chosen at
+/// run time stands for ([`EstimatorKind::with_kernel`]).
+pub trait KernelVisitor {
+    /// What the code returns.
+    type Output;
+    /// Runs the code for kernel `E`.
+    fn visit<E: Estimator>(self) -> Self::Output;
+}
+
+/// A kernel's NEE and uniform-hemisphere choices, read through [`KernelVisitor`].
+struct Choices;
+
+impl KernelVisitor for Choices {
+    type Output = (bool, bool);
+    fn visit<E: Estimator>(self) -> (bool, bool) {
+        (E::NEE, E::UNIFORM_HEMISPHERE)
+    }
+}
+
 /// The estimators `--estimator` accepts, for choosing one at run time.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum EstimatorKind {
@@ -236,6 +255,33 @@ impl EstimatorKind {
         EstimatorKind::HemisphereOnly,
     ];
 
+    /// Calls `visitor` with the estimator kernel this kind runs: the one place that says
+    /// which kernel that is (`whitted` and `direct` run [`Cosine`], `branching` runs
+    /// [`Lecture`]).
+    pub fn with_kernel<V: KernelVisitor>(self, visitor: V) -> V::Output {
+        match self {
+            EstimatorKind::Lecture | EstimatorKind::Branching => visitor.visit::<Lecture>(),
+            EstimatorKind::Cosine | EstimatorKind::Whitted | EstimatorKind::Direct => {
+                visitor.visit::<Cosine>()
+            }
+            EstimatorKind::Mis => visitor.visit::<Mis>(),
+            EstimatorKind::Bsdf => visitor.visit::<BsdfOnly>(),
+            EstimatorKind::HemisphereOnly => visitor.visit::<HemisphereOnly>(),
+        }
+    }
+
+    /// Whether its kernel samples a point on the emitters at every vertex
+    /// ([`Estimator::NEE`]).
+    pub fn has_nee(self) -> bool {
+        self.with_kernel(Choices).0
+    }
+
+    /// Whether its kernel continues paths in uniform-hemisphere directions
+    /// ([`Estimator::UNIFORM_HEMISPHERE`]).
+    pub fn samples_uniform_hemisphere(self) -> bool {
+        self.with_kernel(Choices).1
+    }
+
     /// The estimator's `--estimator` name.
     pub fn name(self) -> &'static str {
         match self {
@@ -247,6 +293,32 @@ impl EstimatorKind {
             EstimatorKind::Whitted => "whitted",
             EstimatorKind::Direct => "direct",
             EstimatorKind::Branching => "branching",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_kind_reports_its_kernels_choices_as_the_cli_describes_them() {
+        for kind in EstimatorKind::ALL {
+            // `--help`: `bsdf` is BSDF sampling only and `hemisphere-only` has no NEE; the
+            // lecture's algorithm (and `branching`, its kernel with N children) samples the
+            // uniform hemisphere, as does `hemisphere-only`.
+            let nee = !matches!(kind, EstimatorKind::Bsdf | EstimatorKind::HemisphereOnly);
+            let uniform = matches!(
+                kind,
+                EstimatorKind::Lecture | EstimatorKind::Branching | EstimatorKind::HemisphereOnly
+            );
+            assert_eq!(kind.has_nee(), nee, "{}", kind.name());
+            assert_eq!(
+                kind.samples_uniform_hemisphere(),
+                uniform,
+                "{}",
+                kind.name()
+            );
         }
     }
 }
