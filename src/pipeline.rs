@@ -364,6 +364,20 @@ pub fn render_samples(
     samples: std::ops::Range<u32>,
     mut on_pass: impl FnMut(PassProgress, &Film) -> ControlFlow<()>,
 ) -> Result<SampleRun> {
+    render_samples_with(world, settings, film, samples, &mut on_pass)
+}
+
+/// [`render_samples`] with the callback behind a pointer, so that this function, and every
+/// stage kernel instantiated under it, is compiled once, in this crate. Generic over the
+/// callback, every crate that called it with a closure compiled its own copy of all the
+/// kernels: each test binary took over two minutes to build (BENCHMARKS.md, "CI time").
+fn render_samples_with(
+    world: &World,
+    settings: &RenderSettings,
+    film: &mut Film,
+    samples: std::ops::Range<u32>,
+    on_pass: &mut dyn FnMut(PassProgress, &Film) -> ControlFlow<()>,
+) -> Result<SampleRun> {
     let samples_start = samples.start;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads.max(1))
