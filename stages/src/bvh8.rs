@@ -6,11 +6,12 @@
 //! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
 //! nodes below it until it has eight children, and each leaf of the binary BVH (at most
 //! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet, or two
-//! for more than four triangles ([`collapse`], on every core). A million-triangle mesh's leaves hold 2.8 triangles on
-//! average: in 4-lane packets of 160 bytes rather than 8-lane ones of 320 they take half the
-//! memory (Embree's BVH8 has 4-wide triangle blocks for the same reason). Only one packet
-//! width is compiled: with both, every specialised kernel's inlined traversal held two leaf
-//! tests, and the release test build took 17½ minutes instead of 11½.
+//! for more than four triangles ([`collapse`], on every core). A million-triangle mesh's
+//! leaves hold 2.8 triangles on average: in 4-lane packets of 160 bytes rather than 8-lane
+//! ones of 320 they take half the memory (Embree's BVH8 has 4-wide triangle blocks for the
+//! same reason). Only one packet width is compiled: with both, every specialised kernel's
+//! inlined traversal held two leaf tests, and the release test build took 17½ minutes
+//! instead of 11½.
 //! obvhs's compressed CWBVH (Ylitie et al. 2017) quantises boxes to 8 bits and decodes them
 //! on every visit, and tests its leaves' triangles one at a time; on a CPU with 8-wide
 //! vectors both cost more than they save (BENCHMARKS.md, "wavepath's own BVH8").

@@ -83,12 +83,9 @@ impl Bvh8 {
         }
         if becomes_leaf(bvh2, 0) {
             // The whole scene is one leaf, under a root with one child.
-            let (leaf, indices) = leaf_contents(bvh2, 0, triangles, 0);
+            let reference = push_leaf(bvh2, 0, triangles, &mut packets, &mut order);
             let root = &bvh2.nodes[0].aabb;
-            let reference = leaf.reference(0);
             nodes[0].set_child(0, root.min, root.max, reference);
-            order.extend_from_slice(indices);
-            packets.extend_from_slice(leaf.packets());
             return (Self::assemble(nodes, packets, 0), order, 0);
         }
 
@@ -99,27 +96,38 @@ impl Bvh8 {
             .par_iter()
             .map(|s| subtree_size(bvh2, s.binary))
             .collect();
-        let total = |field: fn(&Size) -> usize| sizes.iter().map(field).sum::<usize>();
+        // Each subtree's place: where its runs start in the three arrays.
         let (serial_nodes, serial_packets, serial_order) =
             (nodes.len(), packets.len(), order.len());
+        let mut bases = Vec::with_capacity(subtrees.len());
+        let mut base = (serial_nodes, serial_packets, serial_order);
+        let mut max_depth = serial_depth;
+        for (subtree, size) in subtrees.iter().zip(&sizes) {
+            bases.push(base);
+            nodes[subtree.parent].children[subtree.slot] = base.0 as ChildRef;
+            max_depth = max_depth.max(subtree.depth + size.depth);
+            base = (
+                base.0 + size.nodes,
+                base.1 + size.packets,
+                base.2 + size.triangles,
+            );
+        }
         // Filled with placeholders first, in parallel, to spread the arrays' first-touch page
         // faults over the cores. (Writing the subtrees straight into uninitialised capacity
         // instead measured no faster: 75-100 ms against 75-85 ms for the two passes.)
-        nodes.par_extend(rayon::iter::repeat_n(Node::empty(), total(|s| s.nodes)));
+        nodes.par_extend(rayon::iter::repeat_n(Node::empty(), base.0 - serial_nodes));
         packets.par_extend(rayon::iter::repeat_n(
             Packet::default(),
-            total(|s| s.packets),
+            base.1 - serial_packets,
         ));
-        order.par_extend(rayon::iter::repeat_n(0u32, total(|s| s.triangles)));
+        order.par_extend(rayon::iter::repeat_n(0u32, base.2 - serial_order));
         let mut outputs = Vec::with_capacity(subtrees.len());
         let (mut node_rest, mut packet_rest, mut order_rest) = (
             &mut nodes[serial_nodes..],
             &mut packets[serial_packets..],
             &mut order[serial_order..],
         );
-        let (mut node_base, mut packet_base, mut order_base) =
-            (serial_nodes, serial_packets, serial_order);
-        for size in &sizes {
+        for (size, &(node_base, packet_base, order_base)) in sizes.iter().zip(&bases) {
             let (n, rest_n) = std::mem::take(&mut node_rest).split_at_mut(size.nodes);
             let (p, rest_p) = std::mem::take(&mut packet_rest).split_at_mut(size.packets);
             let (o, rest_o) = std::mem::take(&mut order_rest).split_at_mut(size.triangles);
@@ -132,29 +140,14 @@ impl Bvh8 {
                 packet_base,
                 order_base,
             });
-            node_base += size.nodes;
-            packet_base += size.packets;
-            order_base += size.triangles;
         }
-        let written: Vec<_> = subtrees
+        subtrees
             .par_iter()
             .zip(outputs)
-            .map(|(subtree, output)| fill_subtree(bvh2, subtree.binary, triangles, output))
-            .collect();
-        debug_assert!(
-            written
-                .iter()
-                .zip(&sizes)
-                .all(|(&w, s)| w == (s.nodes, s.packets, s.triangles)),
-            "the count and the collapse of every subtree agree"
-        );
-        let mut root = serial_nodes;
-        let mut max_depth = serial_depth;
-        for (subtree, size) in subtrees.iter().zip(&sizes) {
-            nodes[subtree.parent].children[subtree.slot] = root as ChildRef;
-            root += size.nodes;
-            max_depth = max_depth.max(subtree.depth + size.depth);
-        }
+            .zip(&sizes)
+            .for_each(|((subtree, output), size)| {
+                fill_subtree(bvh2, subtree.binary, triangles, output, size);
+            });
         let parallel = subtrees.len();
         (Self::assemble(nodes, packets, max_depth), order, parallel)
     }
@@ -199,11 +192,7 @@ fn top_levels(
             for (slot, &child) in children[..len].iter().enumerate() {
                 let aabb = bvh2.nodes[child].aabb;
                 let reference = if becomes_leaf(bvh2, child) {
-                    let (leaf, indices) = leaf_contents(bvh2, child, triangles, order.len());
-                    let reference = leaf.reference(packets.len());
-                    order.extend_from_slice(indices);
-                    packets.extend_from_slice(leaf.packets());
-                    reference
+                    push_leaf(bvh2, child, triangles, packets, order)
                 } else if !last {
                     nodes.push(Node::empty());
                     next.push((child, nodes.len() - 1));
@@ -318,6 +307,21 @@ fn leaf_contents<'a>(
     (LeafPackets { packets, count }, indices)
 }
 
+/// Appends leaf `binary` of `bvh2` to the ends of `packets` and `order`; returns its child
+/// reference.
+fn push_leaf(
+    bvh2: &Bvh2,
+    binary: usize,
+    triangles: &[Triangle],
+    packets: &mut Vec<Packet>,
+    order: &mut Vec<u32>,
+) -> ChildRef {
+    let (leaf, indices) = leaf_contents(bvh2, binary, triangles, order.len());
+    order.extend_from_slice(indices);
+    packets.extend_from_slice(leaf.packets());
+    leaf.reference(packets.len() - leaf.count)
+}
+
 /// Counts what collapsing the subtree under inner node `binary` produces, without making it.
 fn subtree_size(bvh2: &Bvh2, binary: usize) -> Size {
     let mut size = Size::default();
@@ -339,16 +343,10 @@ fn subtree_size(bvh2: &Bvh2, binary: usize) -> Size {
     size
 }
 
-/// Collapses the subtree under inner node `binary` into `out`, and returns how many nodes,
-/// packets and order entries it wrote: packets and entries contiguously from the start of
-/// their runs, and each node once, numbered in the order it is reached (the root 0). `out`'s
-/// runs must hold at least the subtree's [`subtree_size`].
-fn fill_subtree(
-    bvh2: &Bvh2,
-    binary: usize,
-    triangles: &[Triangle],
-    out: Output,
-) -> (usize, usize, usize) {
+/// Collapses the subtree under inner node `binary` into `out`, whose runs are exactly its
+/// `size` ([`subtree_size`]): packets and order entries contiguously from the start of their
+/// runs, and each node once, numbered in the order it is reached (the root 0).
+fn fill_subtree(bvh2: &Bvh2, binary: usize, triangles: &[Triangle], out: Output, size: &Size) {
     let (mut next_node, mut next_packet, mut next_order) = (1, 0, 0);
     let mut work = vec![(binary, 0)];
     while let Some((binary, wide)) = work.pop() {
@@ -374,7 +372,11 @@ fn fill_subtree(
         }
         out.nodes[wide] = node;
     }
-    (next_node, next_packet, next_order)
+    debug_assert_eq!(
+        (next_node, next_packet, next_order),
+        (size.nodes, size.packets, size.triangles),
+        "the count and the collapse of the subtree agree"
+    );
 }
 
 #[cfg(test)]
