@@ -1,6 +1,8 @@
 //! The pinhole camera that turns film positions into primary rays.
 
+use crate::lanes3::Lanes3;
 use glam::Vec3;
+use wide::f32x8;
 
 /// Why a camera description cannot make rays.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -96,6 +98,22 @@ impl Camera {
         let sx = 2.0 * x / self.width as f32 - 1.0;
         let sy = 1.0 - 2.0 * y / self.height as f32;
         (self.forward + sx * self.right + sy * self.up).normalize()
+    }
+
+    /// [`Self::direction`] for eight film positions at once, bit for bit: the same
+    /// operations in the same order, so a lane equals the scalar call's result. The
+    /// normalisation's square root and division are what a camera ray costs most, and
+    /// eight lanes pay them once.
+    #[inline(always)]
+    pub fn directions(&self, x: f32x8, y: f32x8) -> Lanes3 {
+        let sx = f32x8::splat(2.0) * x / f32x8::splat(self.width as f32) - f32x8::splat(1.0);
+        let sy = f32x8::splat(1.0) - f32x8::splat(2.0) * y / f32x8::splat(self.height as f32);
+        let unnormalised = Lanes3::splat(self.forward)
+            + Lanes3::splat(self.right).scale(sx)
+            + Lanes3::splat(self.up).scale(sy);
+        // glam's `normalize`: v · (1 / |v|).
+        let length = unnormalised.dot(unnormalised).sqrt();
+        unnormalised.scale(f32x8::splat(1.0) / length)
     }
 }
 

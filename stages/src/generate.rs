@@ -5,6 +5,7 @@ use crate::film::Tile;
 use crate::queue::{PathItem, PathQueue};
 use crate::rng::{SamplerKind, dim, sample_key, uniform2};
 use glam::Vec3;
+use wide::f32x8;
 
 /// Which camera samples a batch holds: samples `first_sample .. first_sample + samples` of
 /// every pixel of `tile`, with random numbers from (`seed`, `sampler`).
@@ -38,7 +39,10 @@ impl BatchSamples {
 /// filter), and zeroes their entries of the sample-radiance buffer `radiance`.
 ///
 /// Slot `s · pixels + p` holds sample `first_sample + s` of the tile's pixel `p`, so the
-/// accumulate stage can add each pixel's samples in increasing sample order.
+/// accumulate stage can add each pixel's samples in increasing sample order. Every path is
+/// [`camera_path`]'s, bit for bit; the directions are normalised eight at a time
+/// ([`Camera::directions`]), where one at a time their square root and division were most
+/// of this stage's time.
 pub fn generate(
     camera: &Camera,
     batch: &BatchSamples,
@@ -47,10 +51,75 @@ pub fn generate(
 ) {
     let n = batch.len();
     paths.set_len(n);
-    for slot in 0..n {
-        paths.set(slot, camera_path(camera, batch, slot));
+    let mut slots = CameraSlots::new(batch);
+    let mut start = 0;
+    while start < n {
+        let live = LANES.min(n - start);
+        let mut keys = [0u64; LANES];
+        let (mut x, mut y) = ([0.0f32; LANES], [0.0f32; LANES]);
+        for lane in 0..LANES {
+            // Lanes past the batch's end repeat its last sample and are not stored.
+            let (px, py, sample) = if lane < live {
+                slots.next()
+            } else {
+                slots.last
+            };
+            keys[lane] = sample_key(batch.sampler, batch.seed, py * camera.width() + px, sample);
+            let [jx, jy] = uniform2(keys[lane], dim::PIXEL_X);
+            (x[lane], y[lane]) = (px as f32 + jx, py as f32 + jy);
+        }
+        let directions = camera.directions(f32x8::from(x), f32x8::from(y));
+        for (lane, &key) in keys.iter().enumerate().take(live) {
+            let slot = start + lane;
+            paths.set(slot, camera_item(camera, key, directions.lane(lane), slot));
+        }
+        start += live;
     }
     radiance[..n].fill(Vec3::ZERO);
+}
+
+/// Camera rays normalised per call of [`Camera::directions`].
+const LANES: usize = 8;
+
+/// The (x, y, sample) of a batch's slots in order, counted up rather than divided out of
+/// the slot index.
+struct CameraSlots {
+    tile: Tile,
+    x: u32,
+    y: u32,
+    sample: u32,
+    /// The slot returned last.
+    last: (u32, u32, u32),
+}
+
+impl CameraSlots {
+    fn new(batch: &BatchSamples) -> Self {
+        let tile = batch.tile;
+        Self {
+            tile,
+            x: tile.x0,
+            y: tile.y0,
+            sample: batch.first_sample,
+            last: (tile.x0, tile.y0, batch.first_sample),
+        }
+    }
+
+    /// The next slot's pixel and sample index: the tile's pixels row by row, then the
+    /// next sample.
+    #[inline(always)]
+    fn next(&mut self) -> (u32, u32, u32) {
+        self.last = (self.x, self.y, self.sample);
+        self.x += 1;
+        if self.x == self.tile.x0 + self.tile.width {
+            self.x = self.tile.x0;
+            self.y += 1;
+            if self.y == self.tile.y0 + self.tile.height {
+                self.y = self.tile.y0;
+                self.sample += 1;
+            }
+        }
+        self.last
+    }
 }
 
 /// The camera path in slot `slot` of `batch`: slots run over the tile's pixels for sample
@@ -63,14 +132,62 @@ pub fn camera_path(camera: &Camera, batch: &BatchSamples, slot: usize) -> PathIt
     let key = sample_key(batch.sampler, batch.seed, y * camera.width() + x, sample);
     let [jx, jy] = uniform2(key, dim::PIXEL_X);
     let (fx, fy) = (x as f32 + jx, y as f32 + jy);
+    camera_item(camera, key, camera.direction(fx, fy), slot)
+}
+
+/// A camera path with random-number key `key` leaving along `direction`, in slot `slot`.
+#[inline(always)]
+fn camera_item(camera: &Camera, key: u64, direction: Vec3, slot: usize) -> PathItem {
     PathItem {
         origin: camera.origin(),
-        direction: camera.direction(fx, fy),
+        direction,
         throughput: Vec3::ONE,
         eta_scale: 1.0,
         prev_pdf: 0.0,
         key,
         slot: slot as u32,
         alive: true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The eight-lane loop gives each slot exactly the path the per-path loop generates,
+    /// in a batch whose length is not a multiple of eight and whose tile is off the
+    /// image's origin, for both samplers.
+    #[test]
+    fn every_slot_holds_the_per_path_loops_camera_path() {
+        let camera = Camera::look_at(Vec3::new(0.3, 1.0, 4.0), Vec3::ZERO, Vec3::Y, 50.0, 37, 23)
+            .expect("valid camera");
+        for sampler in [SamplerKind::Independent, SamplerKind::Sobol] {
+            let batch = BatchSamples {
+                tile: Tile {
+                    x0: 11,
+                    y0: 6,
+                    width: 5,
+                    height: 3,
+                },
+                first_sample: 4,
+                samples: 3,
+                seed: 9,
+                sampler,
+            };
+            let mut paths = PathQueue::with_capacity(batch.len());
+            let mut radiance = vec![Vec3::ONE; batch.len()];
+            generate(&camera, &batch, &mut paths, &mut radiance);
+            assert_eq!(paths.len(), 45);
+            for slot in 0..batch.len() {
+                let expected = camera_path(&camera, &batch, slot);
+                let got = paths.get(slot);
+                assert_eq!(got, expected, "slot {slot}, {sampler:?}");
+                assert_eq!(
+                    got.direction.to_array().map(f32::to_bits),
+                    expected.direction.to_array().map(f32::to_bits)
+                );
+            }
+            assert!(radiance.iter().all(|&r| r == Vec3::ZERO));
+        }
     }
 }
