@@ -73,7 +73,7 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
         let reason = if scene.environment {
             "an environment light: NEE is scalar"
         } else {
-            "not only diffuse materials: NEE is scalar"
+            "no diffuse material"
         };
         push(lanes_nee, reason);
     }

@@ -78,6 +78,43 @@ fn megakernel_and_general_kernels_match_the_wavefront_on_the_diffuse_cornell_box
     assert_eq!(features.kind_mask(), kinds::LAMBERTIAN);
 }
 
+/// The branching estimator's children share their camera sample's radiance slot, so the
+/// order in which a wave's shadow rays are queued is part of the film's bits. On the glossy
+/// box the diffuse vertices' NEE runs in lanes and the conductor's is scalar; siblings that
+/// hit one of each must still have their light added in the order the general kernels
+/// (all NEE scalar, in queue order) add it.
+#[test]
+fn branching_keeps_the_shadow_order_with_diffuse_nee_in_lanes_beside_metal() {
+    let scene = scene_path("cornell-box-glossy/scene.toml");
+    let film_of = |specialize| {
+        let overrides = Overrides {
+            spp: Some(2),
+            width: Some(24),
+            height: Some(20),
+            threads: Some(2),
+            estimator: Some(EstimatorKind::Branching),
+            max_depth: Some(4),
+            branching: Some(2),
+            specialize: Some(specialize),
+            ..Default::default()
+        };
+        let prepared = prepare(&scene, &overrides, |_| {}).expect("scene loads");
+        let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
+        let features = SceneFeatures::of(&prepared.world);
+        (row_major_sums(&out.film), features)
+    };
+    let (lanes, features) = film_of(true);
+    let (scalar, _) = film_of(false);
+    assert!(
+        kinds::has(features.kinds, kinds::LAMBERTIAN)
+            && kinds::has(features.kinds, kinds::CONDUCTOR)
+    );
+    assert!(
+        lanes == scalar,
+        "the specialised wavefront's film differs from the general one's"
+    );
+}
+
 #[test]
 fn megakernel_and_general_kernels_match_the_wavefront_with_glass_and_metal() {
     let features = assert_pipelines_agree(&scene_path("cornell-box-glossy/scene.toml"), None);

@@ -6,16 +6,18 @@
 //! (`--estimator bsdf` against `mis` on the same paths, BENCHMARKS.md), most of it
 //! plausibly waiting on that chain: a vertex's whole shade is too long for the CPU to
 //! overlap the next one's. The wavefront has the vertices side by side, so in scenes whose
-//! materials are all Lambertian and whose lights are all triangles, the shade stage only
-//! collects each vertex's inputs ([`NeeJob`]) and this kernel runs the chain for eight
-//! vertices in the lanes of one set of registers: the shade stage took 20 % less time
+//! lights are all triangles, the shade stage only collects each Lambertian vertex's inputs
+//! ([`NeeJob`]) and this kernel runs the chain for eight vertices in the lanes of one set
+//! of registers: on the all-diffuse Cornell box the shade stage took 20 % less time
 //! (1 thread), the render 4–7 % (BENCHMARKS.md, 2026-12-16).
 //!
 //! Every lane repeats the scalar code of [`crate::shade::shade_vertex`] operation for
 //! operation (the same products, sums and comparisons in the same order, no fused
 //! multiply-add), so the shadow rays, and the images, are bit-identical to the per-path loop's
 //! (`tests/pipelines.rs`). Shadow rays are queued in the order of the vertices, as the
-//! scalar code queues them.
+//! scalar code queues them: the branching estimator's children share their parent's
+//! radiance slot, so the order in which the occlude stage adds their light is part of the
+//! image's bits.
 
 use crate::hit_lanes::point_from_barycentric;
 use crate::lanes3::{Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin};
@@ -33,10 +35,13 @@ pub const CAPACITY: usize = 64;
 const LANES: usize = 8;
 
 /// Whether shade kernels compiled for the BSDF kinds `kinds` (a [`crate::bsdf::kinds`] mask)
-/// and for an environment light or not hand their NEE to this kernel: only where every
-/// material is Lambertian and every light a triangle.
+/// and for an environment light or not hand the NEE of their Lambertian vertices to this
+/// kernel: wherever there are Lambertian materials and every light is a triangle. In scenes
+/// with other materials too, the other vertices' NEE stays scalar, and the shade stage
+/// flushes the batch before it queues one of their shadow rays, so the queue keeps the
+/// vertices' order.
 pub const fn applies(kinds: u8, environment: bool) -> bool {
-    kinds == crate::bsdf::kinds::LAMBERTIAN && !environment
+    crate::bsdf::kinds::has(kinds, crate::bsdf::kinds::LAMBERTIAN) && !environment
 }
 
 /// What NEE needs from one diffuse vertex.
@@ -111,6 +116,12 @@ impl NeeBatch {
     #[inline(always)]
     pub fn is_full(&self) -> bool {
         self.len == CAPACITY
+    }
+
+    /// Whether the batch holds no vertex.
+    #[inline(always)]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
     }
 
     /// Adds a vertex (the batch must not be full).

@@ -81,7 +81,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     let mut counts = ShadeCounts::default();
     // Under the general kernel a scene without an environment has no escape queue.
     let queue_escaped = F::ENVIRONMENT && world.environment.is_some();
-    // With only diffuse materials and triangle lights, NEE runs eight vertices at a time
+    // With triangle lights only, the NEE of diffuse vertices runs eight at a time
     // ([`crate::lambertian_nee`]).
     let mut nee_batch =
         (E::NEE && lambertian_nee::applies(F::KINDS, F::ENVIRONMENT)).then(NeeBatch::new);
@@ -129,6 +129,11 @@ pub fn shade<E: Estimator, F: FeatureSet>(
             escaped.push(EscapedItem { path: i as u32 });
         }
         if let Some(shadow) = vertex.shadow {
+            // A vertex whose NEE was scalar (not Lambertian) queues its shadow ray after
+            // those of the diffuse vertices before it, as the per-path loop would.
+            if let Some(batch) = nee_batch.as_mut().filter(|b| !b.is_empty()) {
+                batch.flush(&world.lights, mis, light_share, shadows);
+            }
             shadows.push(ShadowItem { slot, ..shadow });
         }
     }
