@@ -64,9 +64,7 @@ pub fn generate(
             } else {
                 slots.last
             };
-            keys[lane] = sample_key(batch.sampler, batch.seed, py * camera.width() + px, sample);
-            let [jx, jy] = uniform2(keys[lane], dim::PIXEL_X);
-            (x[lane], y[lane]) = (px as f32 + jx, py as f32 + jy);
+            (keys[lane], x[lane], y[lane]) = film_sample(camera, batch, px, py, sample);
         }
         let directions = camera.directions(f32x8::from(x), f32x8::from(y));
         for (lane, &key) in keys.iter().enumerate().take(live) {
@@ -129,10 +127,23 @@ pub fn camera_path(camera: &Camera, batch: &BatchSamples, slot: usize) -> PathIt
     let pixels = batch.tile.pixels();
     let (x, y) = batch.tile.pixel(slot % pixels);
     let sample = batch.first_sample + (slot / pixels) as u32;
+    let (key, fx, fy) = film_sample(camera, batch, x, y, sample);
+    camera_item(camera, key, camera.direction(fx, fy), slot)
+}
+
+/// Sample `sample` of pixel (`x`, `y`): its path's random-number key and its film position
+/// (the pixel's corner plus a uniform jitter).
+#[inline(always)]
+fn film_sample(
+    camera: &Camera,
+    batch: &BatchSamples,
+    x: u32,
+    y: u32,
+    sample: u32,
+) -> (u64, f32, f32) {
     let key = sample_key(batch.sampler, batch.seed, y * camera.width() + x, sample);
     let [jx, jy] = uniform2(key, dim::PIXEL_X);
-    let (fx, fy) = (x as f32 + jx, y as f32 + jy);
-    camera_item(camera, key, camera.direction(fx, fy), slot)
+    (key, x as f32 + jx, y as f32 + jy)
 }
 
 /// A camera path with random-number key `key` leaving along `direction`, in slot `slot`.
