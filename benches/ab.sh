@@ -18,9 +18,9 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for round in $(seq "$rounds"); do
   # Alternate which side goes first, so that neither always gets the warmer minute.
-  order=("$a" "$b"); [ $((round % 2)) = 0 ] && order=("$b" "$a")
-  for bin in "${order[@]}"; do
-    side=A; [ "$bin" = "$b" ] && side=B
+  order=(A B); [ $((round % 2)) = 0 ] && order=(B A)
+  for side in "${order[@]}"; do
+    bin=$a; [ "$side" = B ] && bin=$b
     "$bin" render "$scene" --spp "$spp" --out "$tmp/out.exr" --stats "$tmp/stats.json" "$@" > /dev/null 2>&1
     python3 - "$tmp/stats.json" "$side" "$round" >> "$tmp/runs.txt" <<'PY'
 import json, sys
@@ -31,7 +31,7 @@ print(json.dumps({"side": sys.argv[2], "round": int(sys.argv[3]),
 PY
   done
 done
-python3 - "$tmp/runs.txt" "$rounds" <<'PY'
+python3 - "$tmp/runs.txt" <<'PY'
 import json, sys, statistics, collections
 runs = collections.defaultdict(dict)
 for line in open(sys.argv[1]):

@@ -35,7 +35,12 @@ fn render_with(
         max_depth,
         ..Default::default()
     };
-    let prepared = prepare(scene, &overrides, |_| {}).expect("scene loads");
+    film_of(scene, &overrides)
+}
+
+/// The film's per-pixel sums of `scene` rendered with `overrides`, and the scene's features.
+fn film_of(scene: &Path, overrides: &Overrides) -> (Sums, SceneFeatures) {
+    let prepared = prepare(scene, overrides, |_| {}).expect("scene loads");
     let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
     (
         row_major_sums(&out.film),
@@ -86,25 +91,19 @@ fn megakernel_and_general_kernels_match_the_wavefront_on_the_diffuse_cornell_box
 #[test]
 fn branching_keeps_the_shadow_order_with_diffuse_nee_in_lanes_beside_metal() {
     let scene = scene_path("cornell-box-glossy/scene.toml");
-    let film_of = |specialize| {
-        let overrides = Overrides {
-            spp: Some(2),
-            width: Some(24),
-            height: Some(20),
-            threads: Some(2),
-            estimator: Some(EstimatorKind::Branching),
-            max_depth: Some(4),
-            branching: Some(2),
-            specialize: Some(specialize),
-            ..Default::default()
-        };
-        let prepared = prepare(&scene, &overrides, |_| {}).expect("scene loads");
-        let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
-        let features = SceneFeatures::of(&prepared.world);
-        (row_major_sums(&out.film), features)
+    let branching = |specialize| Overrides {
+        spp: Some(2),
+        width: Some(24),
+        height: Some(20),
+        threads: Some(2),
+        estimator: Some(EstimatorKind::Branching),
+        max_depth: Some(4),
+        branching: Some(2),
+        specialize: Some(specialize),
+        ..Default::default()
     };
-    let (lanes, features) = film_of(true);
-    let (scalar, _) = film_of(false);
+    let (lanes, features) = film_of(&scene, &branching(true));
+    let (scalar, _) = film_of(&scene, &branching(false));
     assert!(
         kinds::has(features.kinds, kinds::LAMBERTIAN)
             && kinds::has(features.kinds, kinds::CONDUCTOR)

@@ -57,13 +57,10 @@ pub fn generate(
         let live = LANES.min(n - start);
         let mut keys = [0u64; LANES];
         let (mut x, mut y) = ([0.0f32; LANES], [0.0f32; LANES]);
-        for lane in 0..LANES {
-            // Lanes past the batch's end repeat its last sample and are not stored.
-            let (px, py, sample) = if lane < live {
-                slots.next()
-            } else {
-                slots.last
-            };
+        // Lanes past the batch's end keep film position (0, 0), a valid ray that is not
+        // stored.
+        for lane in 0..live {
+            let (px, py, sample) = slots.next();
             (keys[lane], x[lane], y[lane]) = film_sample(camera, batch, px, py, sample);
         }
         let directions = camera.directions(f32x8::from(x), f32x8::from(y));
@@ -86,8 +83,6 @@ struct CameraSlots {
     x: u32,
     y: u32,
     sample: u32,
-    /// The slot returned last.
-    last: (u32, u32, u32),
 }
 
 impl CameraSlots {
@@ -98,7 +93,6 @@ impl CameraSlots {
             x: tile.x0,
             y: tile.y0,
             sample: batch.first_sample,
-            last: (tile.x0, tile.y0, batch.first_sample),
         }
     }
 
@@ -106,7 +100,7 @@ impl CameraSlots {
     /// next sample.
     #[inline(always)]
     fn next(&mut self) -> (u32, u32, u32) {
-        self.last = (self.x, self.y, self.sample);
+        let current = (self.x, self.y, self.sample);
         self.x += 1;
         if self.x == self.tile.x0 + self.tile.width {
             self.x = self.tile.x0;
@@ -116,7 +110,7 @@ impl CameraSlots {
                 self.sample += 1;
             }
         }
-        self.last
+        current
     }
 }
 
