@@ -8,7 +8,10 @@ use wavepath_stages::bsdf::kinds;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
 use wavepath_stages::world::World;
-use wavepath_stages::{lambertian_bounce, lambertian_nee};
+use wavepath_stages::{diffuse_shade, lambertian_bounce, lambertian_nee};
+
+/// The shade kernel of all-diffuse scenes lit by triangles ([`diffuse_shade`]).
+const DIFFUSE_STAGE: &str = "shade: the whole stage 8 vertices at a time (all-diffuse scenes)";
 
 /// A stage or kernel feature the scene's pipeline does without.
 #[derive(Clone, Debug, Serialize, PartialEq, Eq)]
@@ -47,6 +50,10 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     let lanes_bounce = "shade: continuations of diffuse vertices in 8 lanes";
     if !settings.specialize {
         push(
+            DIFFUSE_STAGE,
+            "general kernels (--no-specialize): vertices are walked one at a time",
+        );
+        push(
             lanes_nee,
             "general kernels (--no-specialize): NEE is scalar",
         );
@@ -57,6 +64,32 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
         return out;
     }
     let uniform_hemisphere = settings.estimator.samples_uniform_hemisphere();
+    let mask = scene.kind_mask();
+    if diffuse_shade::applies(
+        mask,
+        scene.smooth,
+        scene.environment,
+        scene.textures,
+        uniform_hemisphere,
+    ) {
+        push(
+            "shade: one vertex at a time",
+            "every material diffuse, lit by triangles: the whole stage runs 8 vertices at a time",
+        );
+    } else {
+        let reason = if mask != kinds::LAMBERTIAN {
+            "a material that is not diffuse"
+        } else if scene.environment {
+            "an environment light"
+        } else if scene.textures {
+            "a textured material"
+        } else if scene.smooth {
+            "vertex normals"
+        } else {
+            "the estimator samples the uniform hemisphere"
+        };
+        push(DIFFUSE_STAGE, reason);
+    }
     if !lambertian_bounce::applies(scene.kind_mask(), scene.smooth, uniform_hemisphere) {
         let reason = if !kinds::has(scene.kind_mask(), kinds::LAMBERTIAN) {
             "no diffuse material"
@@ -92,7 +125,6 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     if !scene.smooth {
         push("shade: smooth shading", "no vertex normals (compiled out)");
     }
-    let mask = scene.kind_mask();
     if !kinds::has(mask, kinds::DIELECTRIC) {
         push(
             "shade: dielectric (glass) scattering",

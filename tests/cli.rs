@@ -193,6 +193,11 @@ fn stats_json_lists_stages_and_what_the_scene_left_out() {
             && !left.contains(&"shade: continuations of diffuse vertices in 8 lanes"),
         "the diffuse Cornell box runs NEE and continuations in lanes: {left:?}"
     );
+    assert!(
+        left.contains(&"shade: one vertex at a time")
+            && !left.contains(&"shade: the whole stage 8 vertices at a time (all-diffuse scenes)"),
+        "the diffuse Cornell box shades eight vertices at a time: {left:?}"
+    );
     assert_eq!(stats["paths"], 16 * 16 * 2);
 }
 

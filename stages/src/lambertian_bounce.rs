@@ -143,11 +143,56 @@ impl BounceBatch {
         let live = (self.len - start).min(LANES);
         let lanes = |a: &[f32; CAPACITY]| load_lanes(a, start, live);
         let lanes3 = |a: &[[f32; CAPACITY]; 3]| load_lanes3(a, start, live);
+        let group = BounceLanes {
+            active: (1u32 << live) - 1,
+            path: std::array::from_fn(|lane| self.path[start + lane.min(live - 1)]),
+            position: lanes3(&self.position),
+            error: lanes3(&self.error),
+            extent: lanes(&self.extent),
+            normal: lanes3(&self.normal),
+            wo_z: lanes(&self.wo_z),
+            reflectance: lanes3(&self.reflectance),
+            throughput: lanes3(&self.throughput),
+            u: [lanes(&self.u[0]), lanes(&self.u[1])],
+        };
+        group.continue_paths(paths);
+    }
+}
 
+/// Eight diffuse vertices' continuation inputs, one per lane: what [`BounceJob`] holds for
+/// one vertex.
+pub struct BounceLanes {
+    /// Bit `lane` set for the lanes that hold a vertex; the others write nothing.
+    pub active: u32,
+    /// The paths' indices in the path queue.
+    pub path: [u32; LANES],
+    /// The shading points.
+    pub position: Lanes3,
+    /// Per-coordinate bounds on the positions' rounding error.
+    pub error: Lanes3,
+    /// The points' triangles' extents.
+    pub extent: f32x8,
+    /// The normals on the side the rays arrived from.
+    pub normal: Lanes3,
+    /// cos θ of the outgoing directions in the shading frames.
+    pub wo_z: f32x8,
+    /// The Lambertian reflectances.
+    pub reflectance: Lanes3,
+    /// The paths' throughputs.
+    pub throughput: Lanes3,
+    /// The uniform numbers that choose the directions.
+    pub u: [f32x8; 2],
+}
+
+impl BounceLanes {
+    /// Samples the active lanes' continuations and writes them into `paths` (or ends the
+    /// paths whose continuation carries nothing), as [`BounceBatch::flush`] does.
+    #[inline(always)]
+    pub fn continue_paths(&self, paths: &mut PathQueue) {
         // cosine_hemisphere(u): concentric_disk, then z = √(1 − |d|²).
         let (one, zero) = (f32x8::ONE, f32x8::ZERO);
-        let ox = f32x8::splat(2.0) * lanes(&self.u[0]) - one;
-        let oy = f32x8::splat(2.0) * lanes(&self.u[1]) - one;
+        let ox = f32x8::splat(2.0) * self.u[0] - one;
+        let oy = f32x8::splat(2.0) * self.u[1] - one;
         let centre = ox.simd_eq(zero) & oy.simd_eq(zero);
         let x_major = ox.abs().simd_gt(oy.abs());
         let major = x_major.select(ox, oy);
@@ -158,15 +203,14 @@ impl BounceBatch {
         let dy = centre.select(zero, x_major.select(across, along));
         let lifted = (one - (dx * dx + dy * dy)).max(zero).sqrt();
         // Bsdf::sample_among: the direction on the outgoing side, density cos θ / π.
-        let wo_z = lanes(&self.wo_z);
-        let wi_z = wo_z.simd_lt(zero).select(-lifted, lifted);
+        let wi_z = self.wo_z.simd_lt(zero).select(-lifted, lifted);
         let pdf = wi_z.abs().max(zero) * f32x8::splat(FRAC_1_PI);
-        let reflectance = lanes3(&self.reflectance);
+        let reflectance = self.reflectance;
         let carries = pdf.simd_gt(zero) & reflectance.max_element().simd_gt(zero);
-        let mut carries = carries.to_bitmask() & ((1u32 << live) - 1);
+        let carries = carries.to_bitmask();
 
         // orthonormal_basis(normal) and the direction in world space.
-        let normal = lanes3(&self.normal);
+        let normal = self.normal;
         let sign = one.copysign(normal.z);
         let a = f32x8::splat(-1.0) / (sign + normal.z);
         let b = normal.x * normal.y * a;
@@ -183,24 +227,26 @@ impl BounceBatch {
         let next = tangent.scale(dx) + bitangent.scale(dy) + normal.scale(wi_z);
 
         let point = PointLanes {
-            position: lanes3(&self.position),
-            error: lanes3(&self.error),
-            extent: lanes(&self.extent),
+            position: self.position,
+            error: self.error,
+            extent: self.extent,
         };
         let origin = offset_origin(&point, normal, next);
-        let throughput = lanes3(&self.throughput) * reflectance;
+        let throughput = self.throughput * reflectance;
         let pdf = pdf.to_array();
-        for (lane, pdf) in pdf.into_iter().enumerate().take(live) {
-            let i = self.path[start + lane] as usize;
-            if carries & 1 == 0 {
+        let mut active = self.active;
+        while active != 0 {
+            let lane = active.trailing_zeros() as usize;
+            active &= active - 1;
+            let i = self.path[lane] as usize;
+            if carries & (1 << lane) == 0 {
                 paths.alive[i] = false;
             } else {
                 paths.throughput[i] = throughput.lane(lane);
-                paths.prev_pdf[i] = pdf;
+                paths.prev_pdf[i] = pdf[lane];
                 paths.origin[i] = origin.lane(lane);
                 paths.direction[i] = next.lane(lane);
             }
-            carries >>= 1;
         }
     }
 }

@@ -176,9 +176,68 @@ impl NeeBatch {
         let live = (self.len - start).min(LANES);
         let lanes = |a: &[f32; CAPACITY]| load_lanes(a, start, live);
         let lanes3 = |a: &[[f32; CAPACITY]; 3]| load_lanes3(a, start, live);
+        let vertex = |lane: usize| start + lane.min(live - 1);
+        let group = NeeLanes {
+            active: (1u32 << live) - 1,
+            position: lanes3(&self.position),
+            error: lanes3(&self.error),
+            extent: lanes(&self.extent),
+            geometric: lanes3(&self.geometric),
+            normal: lanes3(&self.normal),
+            wo_z: lanes(&self.wo_z),
+            reflectance: lanes3(&self.reflectance),
+            throughput: lanes3(&self.throughput),
+            light: std::array::from_fn(|lane| self.light[vertex(lane)]),
+            u_point: [lanes(&self.u_point[0]), lanes(&self.u_point[1])],
+            slot: std::array::from_fn(|lane| self.slot[vertex(lane)]),
+        };
+        group.queue_shadow_rays(lights, mis, light_share, shadows);
+    }
+}
+
+/// Eight diffuse vertices' NEE inputs, one per lane: what [`NeeJob`] holds for one vertex.
+pub struct NeeLanes {
+    /// Bit `lane` set for the lanes that hold a vertex; the others queue nothing (their
+    /// inputs only need to be finite or NaN, and `light` a valid index).
+    pub active: u32,
+    /// The shading points.
+    pub position: Lanes3,
+    /// Per-coordinate bounds on the positions' rounding error.
+    pub error: Lanes3,
+    /// The points' triangles' extents.
+    pub extent: f32x8,
+    /// The geometric normals on the side the rays arrived from.
+    pub geometric: Lanes3,
+    /// The shading normals.
+    pub normal: Lanes3,
+    /// cos θ of the outgoing directions in the shading frames.
+    pub wo_z: f32x8,
+    /// The Lambertian reflectances.
+    pub reflectance: Lanes3,
+    /// The paths' throughputs.
+    pub throughput: Lanes3,
+    /// The emitting triangles chosen.
+    pub light: [u32; LANES],
+    /// The uniform numbers that place the points on them.
+    pub u_point: [f32x8; 2],
+    /// The paths' slots in the sample-radiance buffer.
+    pub slot: [u32; LANES],
+}
+
+impl NeeLanes {
+    /// Computes the active lanes' shadow rays and queues those worth tracing into
+    /// `shadows`, in lane order ([`NeeBatch::flush`]'s rules).
+    #[inline(always)]
+    pub fn queue_shadow_rays(
+        &self,
+        lights: &Lights,
+        mis: bool,
+        light_share: f32,
+        shadows: &mut ShadowQueue,
+    ) {
         let triangles = lights.triangles();
         let chosen: [&LightTriangle; LANES] =
-            std::array::from_fn(|lane| &triangles[self.light[start + lane.min(live - 1)] as usize]);
+            std::array::from_fn(|lane| &triangles[self.light[lane] as usize]);
         let light_lanes =
             |field: fn(&LightTriangle) -> Vec3| Lanes3::from_fn(|lane| field(chosen[lane]));
         let v0 = light_lanes(|t| t.vertices[0]);
@@ -188,8 +247,8 @@ impl NeeBatch {
         let emission = light_lanes(|t| t.emission);
 
         // Lights::sample: uniform_triangle, point_from_barycentric, area_pdf.
-        let su = lanes(&self.u_point[0]).sqrt();
-        let b1 = lanes(&self.u_point[1]) * su;
+        let su = self.u_point[0].sqrt();
+        let b1 = self.u_point[1] * su;
         let b2 = f32x8::ONE - su;
         let (light_point, _) = point_from_barycentric(v0, v1, v2, b1, b2);
         let light_position = light_point.position;
@@ -199,26 +258,26 @@ impl NeeBatch {
             / f32x8::splat(lights.total_power());
 
         // The direction to the point and its density per solid angle.
-        let position = lanes3(&self.position);
+        let position = self.position;
         let to_light = light_position - position;
         let distance_sq = to_light.dot(to_light);
         let direction = to_light / distance_sq.sqrt();
         let cos_theta_light = -light_normal.dot(direction);
         let pdf = pdf_area * f32x8::splat(light_share) * distance_sq / cos_theta_light;
-        let geometric = lanes3(&self.geometric);
+        let geometric = self.geometric;
         let mut worth = cos_theta_light.simd_gt(f32x8::ZERO)
             & distance_sq.simd_gt(f32x8::ZERO)
             & pdf.simd_gt(f32x8::ZERO)
             & geometric.dot(direction).simd_gt(f32x8::ZERO);
 
         // Bsdf::eval_among and pdf_among for a Lambertian reflector.
-        let wo_z = lanes(&self.wo_z);
-        let wi_z = direction.dot(lanes3(&self.normal));
+        let wo_z = self.wo_z;
+        let wi_z = direction.dot(self.normal);
         let same_side = !(wo_z * wi_z).simd_le(f32x8::ZERO);
         let cos = wi_z.abs();
         let f_cos = Lanes3::select(
             same_side,
-            lanes3(&self.reflectance).scale(f32x8::splat(FRAC_1_PI) * cos),
+            self.reflectance.scale(f32x8::splat(FRAC_1_PI) * cos),
             Lanes3::splat(Vec3::ZERO),
         );
         worth &= f_cos.max_element().simd_gt(f32x8::ZERO);
@@ -233,9 +292,9 @@ impl NeeBatch {
         } else {
             f32x8::ONE
         };
-        let contribution = (lanes3(&self.throughput) * f_cos * emission).scale(weight / pdf);
+        let contribution = (self.throughput * f_cos * emission).scale(weight / pdf);
         worth &= contribution.max_element().simd_gt(f32x8::ZERO);
-        let mut worth = worth.to_bitmask() & ((1u32 << live) - 1);
+        let mut worth = worth.to_bitmask() & self.active;
         if worth == 0 {
             return;
         }
@@ -243,8 +302,8 @@ impl NeeBatch {
         // Both ends leave their surfaces, as in the scalar code (pbrt's SpawnRayTo).
         let shading_point = PointLanes {
             position,
-            error: lanes3(&self.error),
-            extent: lanes(&self.extent),
+            error: self.error,
+            extent: self.extent,
         };
         let origin = offset_origin(&shading_point, geometric, direction);
         let target = offset_origin(&light_point, light_normal, -direction);
@@ -260,7 +319,7 @@ impl NeeBatch {
                 direction: shadow_direction.lane(lane),
                 distance: distance[lane],
                 contribution: contribution.lane(lane),
-                slot: self.slot[start + lane],
+                slot: self.slot[lane],
             });
         }
     }

@@ -29,6 +29,7 @@ pub mod bsdf;
 pub mod bvh8;
 pub mod camera;
 pub mod compact;
+pub mod diffuse_shade;
 pub mod distribution;
 pub mod environment;
 pub mod escape;

@@ -24,6 +24,7 @@
 //! on from it.
 
 use crate::bsdf::{Bsdf, BsdfSample, kinds};
+use crate::diffuse_shade;
 use crate::estimator::{Estimator, power_heuristic};
 use crate::features::FeatureSet;
 use crate::hit_lanes::{self, HitPoints};
@@ -36,7 +37,7 @@ use crate::queue::{
 use crate::rng::{dim, uniform, uniform2};
 use crate::surface::{SurfacePoint, hit_point, offset_origin};
 use crate::warp::{UNIFORM_HEMISPHERE_PDF, orthonormal_basis, uniform_hemisphere};
-use crate::world::{NO_HIT, World};
+use crate::world::{NO_HIT, Surface, World};
 use glam::{Vec2, Vec3};
 
 /// Shadow rays stop this fraction short of the emitter, so that they do not hit the
@@ -76,6 +77,16 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     escaped: &mut EscapedQueue,
     radiance: &mut [Vec3],
 ) -> ShadeCounts {
+    if diffuse_shade::applies(
+        F::KINDS,
+        F::SMOOTH,
+        F::ENVIRONMENT,
+        F::TEXTURES,
+        E::UNIFORM_HEMISPHERE,
+    ) {
+        escaped.clear();
+        return diffuse_shade::shade::<E>(world, depth, paths, hits, shadows, radiance);
+    }
     shadows.clear();
     escaped.clear();
     let mut counts = ShadeCounts::default();
@@ -262,17 +273,7 @@ fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     // counter-clockwise normal.
     let front = ray_direction.dot(surface.normal) < 0.0;
     if front && material.is_emissive() {
-        let prev_pdf = path.prev_pdf;
-        let weight = if bounce == 0 || prev_pdf == 0.0 || !E::NEE {
-            1.0
-        } else if E::MIS {
-            let distance = t;
-            let light_pdf =
-                surface.emitter_pdf * distance * distance / wo_world.dot(surface.normal);
-            power_heuristic(prev_pdf, light_pdf)
-        } else {
-            0.0
-        };
+        let weight = emission_weight::<E>(bounce, path.prev_pdf, t, wo_world, &surface);
         if weight > 0.0 {
             *radiance += throughput * material.emission * weight;
         }
@@ -449,6 +450,28 @@ fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     path.direction = next;
 
     vertex
+}
+
+/// The estimator's weight on the emission of `surface` that vertex `bounce`'s ray (towards
+/// `-wo_world`, from a BSDF sample of density `prev_pdf`, 0 after a delta bounce) sees at
+/// distance `distance`: all of it where NEE could not have sampled it, its MIS weight
+/// under `mis`, none under pure NEE ([`crate::estimator`]).
+#[inline(always)]
+pub(crate) fn emission_weight<E: Estimator>(
+    bounce: u32,
+    prev_pdf: f32,
+    distance: f32,
+    wo_world: Vec3,
+    surface: &Surface,
+) -> f32 {
+    if bounce == 0 || prev_pdf == 0.0 || !E::NEE {
+        1.0
+    } else if E::MIS {
+        let light_pdf = surface.emitter_pdf * distance * distance / wo_world.dot(surface.normal);
+        power_heuristic(prev_pdf, light_pdf)
+    } else {
+        0.0
+    }
 }
 
 /// A light sample as NEE uses it: where it is, what it sends, and how likely it was.

@@ -1,0 +1,473 @@
+//! The shade stage of a scene whose every material is Lambertian, lit by triangles only
+//! (the Cornell box), eight vertices at a time from the queues' arrays.
+//!
+//! The general shade stage ([`crate::shade::shade`]) already runs a diffuse vertex's hit
+//! point, NEE and continuation in lanes ([`crate::hit_lanes`], [`crate::lambertian_nee`],
+//! [`crate::lambertian_bounce`]), but it walks the queue one vertex at a time to decide
+//! what each vertex needs: it copies the path out of the queue's arrays and back, and each
+//! vertex's inputs into the batches' arrays, about 400 bytes per vertex, and the loop's
+//! bookkeeping was 20 % of a Cornell box render (perf, 1 thread). Where every vertex is a
+//! diffuse reflector nothing needs deciding: this kernel loads eight vertices' rays, hits
+//! and keys from the queues, computes their hit points, frames, random numbers, NEE and
+//! continuations in lanes, and writes only what changed back. Only what is per vertex by
+//! nature stays scalar: the triangle, material and light records the lanes gather, the
+//! random numbers (counter-based hashes of each path's key) and the rare emitter hit.
+//!
+//! The arithmetic is the scalar code's ([`crate::shade::shade_vertex`]), operation for
+//! operation, so the images are bit-identical to the per-path loop's (`tests/pipelines.rs`)
+//! and the shadow rays are queued in the vertices' order (which the branching estimator's
+//! shared radiance slots need).
+
+use crate::bsdf::{Bsdf, kinds};
+use crate::estimator::Estimator;
+use crate::hit_lanes::hit_point;
+use crate::lambertian_bounce::BounceLanes;
+use crate::lambertian_nee::NeeLanes;
+use crate::lanes3::{Lanes3, load_lanes};
+use crate::policy::Depth;
+use crate::queue::{HitQueue, PathQueue, ShadowQueue};
+use crate::rng::{dim, uniform, uniform2};
+use crate::shade::{ShadeCounts, emission_weight};
+use crate::world::{NO_HIT, Surface, World};
+use glam::Vec3;
+use wide::f32x8;
+
+const LANES: usize = 8;
+
+/// Whether a shade kernel compiled for the BSDF kinds `kinds`, vertex normals or not
+/// (`smooth`), an environment light or not, textures or not, and an estimator that samples
+/// the hemisphere uniformly or not, is this one: every material Lambertian, flat shading,
+/// triangle lights only, no texture, and cosine-weighted continuations.
+pub const fn applies(
+    kinds: u8,
+    smooth: bool,
+    environment: bool,
+    textures: bool,
+    uniform_hemisphere: bool,
+) -> bool {
+    kinds == kinds::LAMBERTIAN && !smooth && !environment && !textures && !uniform_hemisphere
+}
+
+/// [`crate::shade::shade`] for a scene where [`applies`] holds: shades vertex
+/// `depth.bounce` of every path in `paths` (whose rays' hits are `hits`), adding emission
+/// to `radiance`, queueing NEE shadow rays into `shadows` and writing the continuations
+/// into `paths`.
+pub fn shade<E: Estimator>(
+    world: &World,
+    depth: Depth,
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    shadows: &mut ShadowQueue,
+    radiance: &mut [Vec3],
+) -> ShadeCounts {
+    shadows.clear();
+    let mut counts = ShadeCounts::default();
+    let n = paths.len();
+    for start in (0..n).step_by(LANES) {
+        // The next group's triangle records, which a large mesh would miss in the cache.
+        for &triangle in hits
+            .triangle
+            .get(start + LANES..n.min(start + 2 * LANES))
+            .into_iter()
+            .flatten()
+        {
+            world.prefetch_hit(triangle);
+        }
+        counts.missed += shade_lanes::<E>(world, depth, paths, hits, start, shadows, radiance);
+    }
+    counts.shadow_rays = shadows.len();
+    counts
+}
+
+/// The surface a lane that missed computes with: finite, so its lanes stay quiet, and never
+/// written back.
+const NOWHERE: Surface = Surface {
+    normal: Vec3::Z,
+    material: 0,
+    emitter_pdf: 0.0,
+};
+
+/// Shades the up to eight vertices from `start`; returns how many of their rays missed.
+#[inline(always)]
+fn shade_lanes<E: Estimator>(
+    world: &World,
+    depth: Depth,
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    start: usize,
+    shadows: &mut ShadowQueue,
+    radiance: &mut [Vec3],
+) -> usize {
+    let Depth { bounce, last } = depth;
+    let d = |which| dim::at_bounce(bounce, which);
+    let live = (paths.len() - start).min(LANES);
+    // Lanes past the queue's end repeat its last path and are not active.
+    let path = |lane: usize| start + lane.min(live - 1);
+    let triangle: [u32; LANES] = std::array::from_fn(|lane| hits.triangle[path(lane)]);
+    let mut active = 0u32;
+    let mut missed = 0;
+    for (lane, &triangle) in triangle.iter().enumerate().take(live) {
+        if triangle == NO_HIT {
+            paths.alive[start + lane] = false;
+            missed += 1;
+        } else {
+            active |= 1 << lane;
+        }
+    }
+    if active == 0 {
+        return missed;
+    }
+    let hit = |lane: usize| active & (1 << lane) != 0;
+    let surface: [Surface; LANES] = std::array::from_fn(|lane| {
+        if hit(lane) {
+            world.surfaces[triangle[lane] as usize]
+        } else {
+            NOWHERE
+        }
+    });
+    let vertices: [[Vec3; 3]; LANES] = std::array::from_fn(|lane| {
+        if hit(lane) {
+            world.vertices(triangle[lane])
+        } else {
+            [Vec3::ZERO, Vec3::X, Vec3::Y]
+        }
+    });
+    let direction = Lanes3::from_fn(|lane| paths.direction[path(lane)]);
+    let (point, _) = hit_point(
+        Lanes3::from_fn(|lane| vertices[lane][0]),
+        Lanes3::from_fn(|lane| vertices[lane][1]),
+        Lanes3::from_fn(|lane| vertices[lane][2]),
+        Lanes3::from_fn(|lane| paths.origin[path(lane)]),
+        direction,
+    );
+    let throughput = Lanes3::from_fn(|lane| paths.throughput[path(lane)]);
+
+    // Emission seen, towards the emitters' counter-clockwise side. A diffuse reflector
+    // shades on the side the ray arrived from.
+    let surface_normal = Lanes3::from_fn(|lane| surface[lane].normal);
+    let front = direction.dot(surface_normal).simd_lt(f32x8::ZERO);
+    let geometric = Lanes3::select(front, surface_normal, -surface_normal);
+    let wo_z = (-direction).dot(geometric);
+    let front = front.to_bitmask();
+    let mut reflectance = [Vec3::ZERO; LANES];
+    for lane in 0..LANES {
+        let material = &world.materials[surface[lane].material as usize];
+        debug_assert!(matches!(material.bsdf, Bsdf::Lambertian { .. }));
+        if let Bsdf::Lambertian { reflectance: r } = material.bsdf {
+            reflectance[lane] = r;
+        }
+        if hit(lane) && front & (1 << lane) != 0 && material.is_emissive() {
+            let i = start + lane;
+            let weight = emission_weight::<E>(
+                bounce,
+                paths.prev_pdf[i],
+                hits.t[i],
+                -paths.direction[i],
+                &surface[lane],
+            );
+            if weight > 0.0 {
+                let slot = paths.slot[i] as usize;
+                radiance[slot] += paths.throughput[i] * material.emission * weight;
+            }
+        }
+    }
+    let reflectance = Lanes3::from_fn(|lane| reflectance[lane]);
+    let key: [u64; LANES] = std::array::from_fn(|lane| paths.key[path(lane)]);
+
+    if E::NEE {
+        let lights = &world.lights;
+        let mut u_point = [[0.0; LANES]; 2];
+        let light: [u32; LANES] = std::array::from_fn(|lane| {
+            [u_point[0][lane], u_point[1][lane]] = uniform2(key[lane], d(dim::LIGHT_U));
+            let u_select = uniform(key[lane], d(dim::LIGHT_SELECT));
+            lights.select(u_select.min(1.0 - f32::EPSILON)) as u32
+        });
+        NeeLanes {
+            active,
+            position: point.position,
+            error: point.error,
+            extent: point.extent,
+            geometric,
+            normal: geometric,
+            wo_z,
+            reflectance,
+            throughput,
+            light,
+            u_point: [
+                load_lanes(&u_point[0], 0, LANES),
+                load_lanes(&u_point[1], 0, LANES),
+            ],
+            slot: std::array::from_fn(|lane| paths.slot[path(lane)]),
+        }
+        .queue_shadow_rays(
+            lights,
+            E::MIS && !last,
+            1.0 - world.environment_selection,
+            shadows,
+        );
+    }
+
+    if last {
+        for lane in 0..live {
+            paths.alive[start + lane] = false;
+        }
+        return missed;
+    }
+    let mut u = [[0.0; LANES]; 2];
+    for (lane, &key) in key.iter().enumerate() {
+        [u[0][lane], u[1][lane]] = uniform2(key, d(dim::DIRECTION_U));
+    }
+    BounceLanes {
+        active,
+        path: std::array::from_fn(|lane| path(lane) as u32),
+        position: point.position,
+        error: point.error,
+        extent: point.extent,
+        normal: geometric,
+        wo_z,
+        reflectance,
+        throughput,
+        u: [load_lanes(&u[0], 0, LANES), load_lanes(&u[1], 0, LANES)],
+    }
+    .continue_paths(paths);
+    missed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Camera;
+    use crate::estimator::{BsdfOnly, Cosine, Mis};
+    use crate::features::Features;
+    use crate::queue::{PathItem, ShadowItem};
+    use crate::shade::shade_vertex;
+    use crate::test_support::lcg;
+    use crate::world::{BvhKind, InputTriangle, Material, SceneInput};
+
+    type Diffuse = Features<false, false, false, { kinds::LAMBERTIAN }>;
+
+    /// A closed box with diffuse walls (one black), a light filling the ceiling facing in,
+    /// and a second light of another colour across the middle facing the floor, so that rays
+    /// hit emitters from the front and from behind.
+    fn world() -> World {
+        let materials = vec![
+            Material::diffuse(Vec3::new(0.7, 0.6, 0.5), Vec3::ZERO),
+            Material::diffuse(Vec3::ZERO, Vec3::ZERO),
+            Material::diffuse(Vec3::splat(0.4), Vec3::new(5.0, 4.0, 3.0)),
+            Material::diffuse(Vec3::splat(0.2), Vec3::new(1.0, 9.0, 1.0)),
+        ];
+        let corner = |i: usize| {
+            Vec3::new(
+                (i & 1) as f32 * 2.0 - 1.0,
+                (i >> 1 & 1) as f32 * 2.0 - 1.0,
+                (i >> 2 & 1) as f32 * 2.0 - 1.0,
+            )
+        };
+        // Each face as (corners counter-clockwise seen from inside, material).
+        let faces = [
+            ([0, 1, 3, 2], 0),
+            ([4, 6, 7, 5], 0),
+            ([0, 4, 5, 1], 1),
+            ([2, 3, 7, 6], 2),
+            ([0, 2, 6, 4], 0),
+            ([1, 5, 7, 3], 0),
+        ];
+        let mut triangles = Vec::new();
+        for (c, material) in faces {
+            for [a, b, d] in [[c[0], c[1], c[2]], [c[0], c[2], c[3]]] {
+                triangles.push(InputTriangle {
+                    positions: [corner(a), corner(b), corner(d)],
+                    normals: None,
+                    uvs: None,
+                    material,
+                });
+            }
+        }
+        // Inside, parallel to the floor, emitting towards it (-y).
+        triangles.push(InputTriangle {
+            positions: [
+                Vec3::new(-0.9, -0.2, -0.9),
+                Vec3::new(0.9, -0.2, -0.9),
+                Vec3::new(0.0, -0.2, 0.9),
+            ],
+            normals: None,
+            uvs: None,
+            material: 3,
+        });
+        let input = SceneInput {
+            triangles,
+            materials,
+            environment: None,
+            textures: Vec::new(),
+        };
+        let camera = Camera::look_at(Vec3::ZERO, Vec3::Z, Vec3::Y, 60.0, 4, 4).expect("camera");
+        World::build(&input, camera, BvhKind::Bvh8).expect("world")
+    }
+
+    /// 61 paths (a partial last group): most start inside the box, some outside aiming away
+    /// (misses), several share a radiance slot (as the branching estimator's siblings do),
+    /// and some arrive by a delta bounce or as camera rays (`prev_pdf` 0).
+    fn paths(world: &World) -> (PathQueue, HitQueue) {
+        let n = 61;
+        let mut state = 5;
+        let mut paths = PathQueue::with_capacity(n);
+        let mut hits = HitQueue::with_capacity(n);
+        for i in 0..n {
+            let mut r = || lcg(&mut state);
+            let outside = i % 9 == 4;
+            let origin = if outside {
+                Vec3::new(0.0, 0.0, 3.0)
+            } else {
+                Vec3::new(r(), r(), r()) * 0.9
+            };
+            let mut direction = Vec3::new(r(), r(), r()).normalize();
+            if outside {
+                direction.z = direction.z.abs() + 0.1;
+                direction = direction.normalize();
+            }
+            paths.push(PathItem {
+                origin,
+                direction,
+                throughput: Vec3::new(1.0 + r(), 1.5, 0.5 - 0.25 * r()),
+                eta_scale: 1.0,
+                prev_pdf: if i % 4 == 0 { 0.0 } else { 0.5 + r() * 0.4 },
+                key: crate::rng::path_key(3, i as u32, 7),
+                slot: (i / 3) as u32,
+                alive: true,
+            });
+        }
+        crate::intersect::intersect(world, &paths, &mut hits);
+        (paths, hits)
+    }
+
+    fn bits(v: Vec3) -> [u32; 3] {
+        v.to_array().map(f32::to_bits)
+    }
+
+    /// The per-path loop's shading of the same queue: paths, shadow rays and radiance.
+    fn scalar<E: Estimator>(
+        world: &World,
+        depth: Depth,
+        mut paths: PathQueue,
+        hits: &HitQueue,
+    ) -> (PathQueue, Vec<ShadowItem>, Vec<Vec3>) {
+        let mut radiance = vec![Vec3::splat(0.125); paths.len()];
+        let mut shadows = Vec::new();
+        for i in 0..paths.len() {
+            let mut path = paths.get(i);
+            let slot = path.slot;
+            let vertex = shade_vertex::<E, Diffuse>(
+                world,
+                depth,
+                &mut path,
+                &mut radiance[slot as usize],
+                hits.triangle[i],
+                hits.t[i],
+            );
+            paths.set(i, path);
+            shadows.extend(vertex.shadow.map(|s| ShadowItem { slot, ..s }));
+        }
+        (paths, shadows, radiance)
+    }
+
+    fn check<E: Estimator>(world: &World, depth: Depth) {
+        let (paths, hits) = self::paths(world);
+        let (want_paths, want_shadows, want_radiance) =
+            scalar::<E>(world, depth, paths.clone(), &hits);
+        let mut got_paths = paths;
+        let mut radiance = vec![Vec3::splat(0.125); got_paths.len()];
+        let mut shadows = ShadowQueue::with_capacity(got_paths.len());
+        let counts = shade::<E>(
+            world,
+            depth,
+            &mut got_paths,
+            &hits,
+            &mut shadows,
+            &mut radiance,
+        );
+
+        let case = format!("{} at {depth:?}", E::NAME);
+        let misses = (0..hits.len())
+            .filter(|&i| hits.triangle[i] == NO_HIT)
+            .count();
+        assert!(misses > 0 && misses < hits.len(), "{case}: {misses} misses");
+        assert_eq!(counts.missed, misses, "{case}");
+        assert_eq!(counts.shadow_rays, want_shadows.len(), "{case}");
+        let got_shadows: Vec<ShadowItem> = (0..shadows.len()).map(|i| shadows.get(i)).collect();
+        for (got, want) in got_shadows.iter().zip(&want_shadows) {
+            assert_eq!(got.slot, want.slot, "{case}");
+            for (g, w) in [
+                (got.origin, want.origin),
+                (got.direction, want.direction),
+                (got.contribution, want.contribution),
+            ] {
+                assert_eq!(bits(g), bits(w), "{case}");
+            }
+            assert_eq!(got.distance.to_bits(), want.distance.to_bits(), "{case}");
+        }
+        for (g, w) in radiance.iter().zip(&want_radiance) {
+            assert_eq!(bits(*g), bits(*w), "{case}");
+        }
+        for i in 0..got_paths.len() {
+            let (g, w) = (got_paths.get(i), want_paths.get(i));
+            assert_eq!(g.alive, w.alive, "{case}: path {i}");
+            if w.alive {
+                for (a, b) in [
+                    (g.origin, w.origin),
+                    (g.direction, w.direction),
+                    (g.throughput, w.throughput),
+                ] {
+                    assert_eq!(bits(a), bits(b), "{case}: path {i}");
+                }
+                assert_eq!(
+                    g.prev_pdf.to_bits(),
+                    w.prev_pdf.to_bits(),
+                    "{case}: path {i}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lanes_shade_as_the_per_path_loop_bit_for_bit() {
+        let world = world();
+        assert!(world.lights.len() > 2, "two emitting materials");
+        for bounce in [0, 3] {
+            for last in [false, true] {
+                let depth = Depth { bounce, last };
+                check::<Mis>(&world, depth);
+                check::<Cosine>(&world, depth);
+                check::<BsdfOnly>(&world, depth);
+            }
+        }
+    }
+
+    #[test]
+    fn the_test_box_has_emitters_seen_from_both_sides_and_black_walls() {
+        // What the bit-for-bit test relies on to exercise every branch.
+        let world = world();
+        let (paths, hits) = paths(&world);
+        let (mut front_emitter, mut back_emitter, mut black) = (0, 0, 0);
+        for i in 0..paths.len() {
+            let Some(surface) = world.surfaces.get(hits.triangle[i] as usize) else {
+                continue;
+            };
+            let material = &world.materials[surface.material as usize];
+            let front = paths.direction[i].dot(surface.normal) < 0.0;
+            if material.is_emissive() {
+                if front {
+                    front_emitter += 1;
+                } else {
+                    back_emitter += 1;
+                }
+            }
+            if let Bsdf::Lambertian { reflectance } = material.bsdf {
+                black += usize::from(reflectance == Vec3::ZERO);
+            }
+        }
+        assert!(
+            front_emitter > 0 && back_emitter > 0 && black > 0,
+            "{front_emitter} {back_emitter} {black}"
+        );
+    }
+}
