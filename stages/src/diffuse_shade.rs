@@ -87,6 +87,16 @@ const NOWHERE: Surface = Surface {
     emitter_pdf: 0.0,
 };
 
+/// Items `start .. start + 8` of a queue's array `values`, those past `live` repeating the
+/// last live one: a whole group is one copy, without a bounds check per lane.
+#[inline(always)]
+fn group<T: Copy>(values: &[T], start: usize, live: usize) -> [T; LANES] {
+    match values[start..].first_chunk::<LANES>() {
+        Some(whole) if live == LANES => *whole,
+        _ => std::array::from_fn(|lane| values[start + lane.min(live - 1)]),
+    }
+}
+
 /// Shades the up to eight vertices from `start`; returns how many of their rays missed.
 #[inline(always)]
 fn shade_lanes<E: Estimator>(
@@ -103,7 +113,7 @@ fn shade_lanes<E: Estimator>(
     let live = (paths.len() - start).min(LANES);
     // Lanes past the queue's end repeat its last path and are not active.
     let path = |lane: usize| start + lane.min(live - 1);
-    let triangle: [u32; LANES] = std::array::from_fn(|lane| hits.triangle[path(lane)]);
+    let triangle = group(&hits.triangle, start, live);
     let mut active = 0u32;
     let mut missed = 0;
     for (lane, &triangle) in triangle.iter().enumerate().take(live) {
@@ -118,29 +128,26 @@ fn shade_lanes<E: Estimator>(
         return missed;
     }
     let hit = |lane: usize| active & (1 << lane) != 0;
-    let surface: [Surface; LANES] = std::array::from_fn(|lane| {
+    let mut surface = [NOWHERE; LANES];
+    let mut vertices = [[Vec3::ZERO, Vec3::X, Vec3::Y]; LANES];
+    for lane in 0..LANES {
         if hit(lane) {
-            world.surfaces[triangle[lane] as usize]
-        } else {
-            NOWHERE
+            surface[lane] = world.surfaces[triangle[lane] as usize];
+            vertices[lane] = world.vertices(triangle[lane]);
         }
-    });
-    let vertices: [[Vec3; 3]; LANES] = std::array::from_fn(|lane| {
-        if hit(lane) {
-            world.vertices(triangle[lane])
-        } else {
-            [Vec3::ZERO, Vec3::X, Vec3::Y]
-        }
-    });
-    let direction = Lanes3::from_fn(|lane| paths.direction[path(lane)]);
+    }
+    let direction = group(&paths.direction, start, live);
+    let origin = group(&paths.origin, start, live);
+    let direction = Lanes3::from_fn(|lane| direction[lane]);
     let (point, _) = hit_point(
         Lanes3::from_fn(|lane| vertices[lane][0]),
         Lanes3::from_fn(|lane| vertices[lane][1]),
         Lanes3::from_fn(|lane| vertices[lane][2]),
-        Lanes3::from_fn(|lane| paths.origin[path(lane)]),
+        Lanes3::from_fn(|lane| origin[lane]),
         direction,
     );
-    let throughput = Lanes3::from_fn(|lane| paths.throughput[path(lane)]);
+    let throughput = group(&paths.throughput, start, live);
+    let throughput = Lanes3::from_fn(|lane| throughput[lane]);
 
     // Emission seen, towards the emitters' counter-clockwise side. A diffuse reflector
     // shades on the side the ray arrived from.
@@ -172,7 +179,7 @@ fn shade_lanes<E: Estimator>(
         }
     }
     let reflectance = Lanes3::from_fn(|lane| reflectance[lane]);
-    let key: [u64; LANES] = std::array::from_fn(|lane| paths.key[path(lane)]);
+    let key = group(&paths.key, start, live);
 
     if E::NEE {
         let lights = &world.lights;
@@ -197,7 +204,7 @@ fn shade_lanes<E: Estimator>(
                 load_lanes(&u_point[0], 0, LANES),
                 load_lanes(&u_point[1], 0, LANES),
             ],
-            slot: std::array::from_fn(|lane| paths.slot[path(lane)]),
+            slot: group(&paths.slot, start, live),
         }
         .queue_shadow_rays(
             lights,
