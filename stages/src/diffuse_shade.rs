@@ -25,7 +25,7 @@ use crate::lambertian_bounce::BounceLanes;
 use crate::lambertian_nee::NeeLanes;
 use crate::lanes3::{Lanes3, load_lanes};
 use crate::policy::Depth;
-use crate::queue::{HitQueue, PathQueue, ShadowQueue};
+use crate::queue::{HitQueue, PathQueue, ShadowQueue, group_of_eight};
 use crate::rng::{dim, uniform, uniform2};
 use crate::shade::{ShadeCounts, emission_weight};
 use crate::world::{NO_HIT, Surface, World};
@@ -87,16 +87,6 @@ const NOWHERE: Surface = Surface {
     emitter_pdf: 0.0,
 };
 
-/// Items `start .. start + 8` of a queue's array `values`, those past `live` repeating the
-/// last live one: a whole group is one copy, without a bounds check per lane.
-#[inline(always)]
-fn group<T: Copy>(values: &[T], start: usize, live: usize) -> [T; LANES] {
-    match values[start..].first_chunk::<LANES>() {
-        Some(whole) if live == LANES => *whole,
-        _ => std::array::from_fn(|lane| values[start + lane.min(live - 1)]),
-    }
-}
-
 /// Shades the up to eight vertices from `start`; returns how many of their rays missed.
 #[inline(always)]
 fn shade_lanes<E: Estimator>(
@@ -113,7 +103,7 @@ fn shade_lanes<E: Estimator>(
     let live = (paths.len() - start).min(LANES);
     // Lanes past the queue's end repeat its last path and are not active.
     let path = |lane: usize| start + lane.min(live - 1);
-    let triangle = group(&hits.triangle, start, live);
+    let triangle = group_of_eight(&hits.triangle, start, live);
     let mut active = 0u32;
     let mut missed = 0;
     for (lane, &triangle) in triangle.iter().enumerate().take(live) {
@@ -136,8 +126,8 @@ fn shade_lanes<E: Estimator>(
             vertices[lane] = world.vertices(triangle[lane]);
         }
     }
-    let direction = group(&paths.direction, start, live);
-    let origin = group(&paths.origin, start, live);
+    let direction = group_of_eight(&paths.direction, start, live);
+    let origin = group_of_eight(&paths.origin, start, live);
     let direction = Lanes3::from_fn(|lane| direction[lane]);
     let (point, _) = hit_point(
         Lanes3::from_fn(|lane| vertices[lane][0]),
@@ -146,7 +136,7 @@ fn shade_lanes<E: Estimator>(
         Lanes3::from_fn(|lane| origin[lane]),
         direction,
     );
-    let throughput = group(&paths.throughput, start, live);
+    let throughput = group_of_eight(&paths.throughput, start, live);
     let throughput = Lanes3::from_fn(|lane| throughput[lane]);
 
     // Emission seen, towards the emitters' counter-clockwise side. A diffuse reflector
@@ -179,7 +169,7 @@ fn shade_lanes<E: Estimator>(
         }
     }
     let reflectance = Lanes3::from_fn(|lane| reflectance[lane]);
-    let key = group(&paths.key, start, live);
+    let key = group_of_eight(&paths.key, start, live);
 
     if E::NEE {
         let lights = &world.lights;
@@ -204,7 +194,7 @@ fn shade_lanes<E: Estimator>(
                 load_lanes(&u_point[0], 0, LANES),
                 load_lanes(&u_point[1], 0, LANES),
             ],
-            slot: group(&paths.slot, start, live),
+            slot: group_of_eight(&paths.slot, start, live),
         }
         .queue_shadow_rays(
             lights,

@@ -108,6 +108,17 @@ macro_rules! soa_queue {
     };
 }
 
+/// Items `start .. start + 8` of one of a queue's arrays, those past `live` (1 ..= 8)
+/// repeating the last live one: for kernels that take eight items at a time into lanes. A
+/// whole group is one copy, without a bounds check per lane.
+#[inline(always)]
+pub fn group_of_eight<T: Copy>(values: &[T], start: usize, live: usize) -> [T; 8] {
+    match values[start..].first_chunk::<8>() {
+        Some(whole) if live == 8 => *whole,
+        _ => std::array::from_fn(|lane| values[start + lane.min(live - 1)]),
+    }
+}
+
 soa_queue! {
     /// The paths in flight: the ray each one traces next and what it carries.
     pub struct PathQueue / PathItem {
