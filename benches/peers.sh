@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Side-by-side run for BENCHMARKS.md: wavepath (mis with the independent and the Sobol
-# sampler, cosine, lecture) and Mitsuba 3 (llvm with its independent and its low-discrepancy
+# Side-by-side run for BENCHMARKS.md: wavepath (mis and cosine with the independent and
+# the Sobol sampler, lecture) and Mitsuba 3 (llvm with its independent and its low-discrepancy
 # sampler, scalar, through ../shared/peers/mitsuba_render.py) render the reference Cornell
 # box at the same spp, interleaved round by round, seeded by the round; every image is
 # compared with the 16384-spp reference. Prints one line per run and the medians.
@@ -21,7 +21,7 @@ relmse() { "$wp" compare "$1" "$ref/reference.exr" --json | python3 -c 'import j
 # The first llvm run compiles and caches Mitsuba's kernels: do it before timing.
 "$py" "$peers/mitsuba_render.py" "$ref" 16 "$tmp/warm.exr" --variant llvm_ad_rgb --threads "$threads" > /dev/null
 for round in $(seq "$rounds"); do
-  for config in mis:independent mis:sobol cosine:independent lecture:independent; do
+  for config in mis:independent mis:sobol cosine:independent cosine:sobol lecture:independent; do
     est=${config%:*}; sampler=${config#*:}
     s=$("$wp" render scenes/cornell-box/scene.toml --spp "$spp" --threads "$threads" --estimator "$est" --sampler "$sampler" --seed "$round" --out "$tmp/wp.exr" 2>/dev/null | tail -n 1 | python3 -c 'import json,sys; print(json.load(sys.stdin)["seconds"])')
     echo "wavepath-$est-$sampler $round $s $(relmse "$tmp/wp.exr")"
