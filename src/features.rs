@@ -65,49 +65,25 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     }
     let uniform_hemisphere = settings.estimator.samples_uniform_hemisphere();
     let mask = scene.kind_mask();
-    if diffuse_shade::applies(
+    match diffuse_shade::why_not(
         mask,
         scene.smooth,
         scene.environment,
         scene.textures,
         uniform_hemisphere,
     ) {
-        push(
+        Some(reason) => push(DIFFUSE_STAGE, reason),
+        None => push(
             "shade: one vertex at a time",
             "every material diffuse, lit by triangles: the whole stage runs 8 vertices at a time",
-        );
-    } else {
-        let reason = if mask != kinds::LAMBERTIAN {
-            "a material that is not diffuse"
-        } else if scene.environment {
-            "an environment light"
-        } else if scene.textures {
-            "a textured material"
-        } else if scene.smooth {
-            "vertex normals"
-        } else {
-            "the estimator samples the uniform hemisphere"
-        };
-        push(DIFFUSE_STAGE, reason);
+        ),
     }
-    if !lambertian_bounce::applies(scene.kind_mask(), scene.smooth, uniform_hemisphere) {
-        let reason = if !kinds::has(scene.kind_mask(), kinds::LAMBERTIAN) {
-            "no diffuse material"
-        } else if scene.smooth {
-            "vertex normals: continuations are scalar"
-        } else {
-            "the estimator samples the uniform hemisphere: continuations are scalar"
-        };
+    if let Some(reason) = lambertian_bounce::why_not(mask, scene.smooth, uniform_hemisphere) {
         push(lanes_bounce, reason);
     }
     if !settings.estimator.has_nee() {
         push(lanes_nee, "the estimator has no NEE");
-    } else if !lambertian_nee::applies(scene.kind_mask(), scene.environment) {
-        let reason = if scene.environment {
-            "an environment light: NEE is scalar"
-        } else {
-            "no diffuse material"
-        };
+    } else if let Some(reason) = lambertian_nee::why_not(mask, scene.environment) {
         push(lanes_nee, reason);
     }
     if !scene.environment {

@@ -45,7 +45,31 @@ pub const fn applies(
     textures: bool,
     uniform_hemisphere: bool,
 ) -> bool {
-    kinds == kinds::LAMBERTIAN && !smooth && !environment && !textures && !uniform_hemisphere
+    why_not(kinds, smooth, environment, textures, uniform_hemisphere).is_none()
+}
+
+/// Why [`applies`] does not hold for these inputs (`None` where it does), as `--profile`
+/// reports it.
+pub const fn why_not(
+    kinds: u8,
+    smooth: bool,
+    environment: bool,
+    textures: bool,
+    uniform_hemisphere: bool,
+) -> Option<&'static str> {
+    if kinds != kinds::LAMBERTIAN {
+        Some("a material that is not diffuse")
+    } else if environment {
+        Some("an environment light")
+    } else if textures {
+        Some("a textured material")
+    } else if smooth {
+        Some("vertex normals")
+    } else if uniform_hemisphere {
+        Some("the estimator samples the uniform hemisphere")
+    } else {
+        None
+    }
 }
 
 /// [`crate::shade::shade`] for a scene where [`applies`] holds: shades vertex

@@ -37,7 +37,21 @@ const LANES: usize = 8;
 /// here; the order in which paths get their continuations does not matter, since each
 /// vertex writes only its own path.
 pub const fn applies(kinds: u8, smooth: bool, uniform_hemisphere: bool) -> bool {
-    crate::bsdf::kinds::has(kinds, crate::bsdf::kinds::LAMBERTIAN) && !smooth && !uniform_hemisphere
+    why_not(kinds, smooth, uniform_hemisphere).is_none()
+}
+
+/// Why [`applies`] does not hold for these inputs (`None` where it does), as `--profile`
+/// reports it.
+pub const fn why_not(kinds: u8, smooth: bool, uniform_hemisphere: bool) -> Option<&'static str> {
+    if !crate::bsdf::kinds::has(kinds, crate::bsdf::kinds::LAMBERTIAN) {
+        Some("no diffuse material")
+    } else if smooth {
+        Some("vertex normals: continuations are scalar")
+    } else if uniform_hemisphere {
+        Some("the estimator samples the uniform hemisphere: continuations are scalar")
+    } else {
+        None
+    }
 }
 
 /// What the continuation of one diffuse vertex needs.

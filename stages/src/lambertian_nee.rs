@@ -41,7 +41,19 @@ const LANES: usize = 8;
 /// flushes the batch before it queues one of their shadow rays, so the queue keeps the
 /// vertices' order.
 pub const fn applies(kinds: u8, environment: bool) -> bool {
-    crate::bsdf::kinds::has(kinds, crate::bsdf::kinds::LAMBERTIAN) && !environment
+    why_not(kinds, environment).is_none()
+}
+
+/// Why [`applies`] does not hold for these inputs (`None` where it does), as `--profile`
+/// reports it.
+pub const fn why_not(kinds: u8, environment: bool) -> Option<&'static str> {
+    if environment {
+        Some("an environment light: NEE is scalar")
+    } else if !crate::bsdf::kinds::has(kinds, crate::bsdf::kinds::LAMBERTIAN) {
+        Some("no diffuse material")
+    } else {
+        None
+    }
 }
 
 /// What NEE needs from one diffuse vertex.
