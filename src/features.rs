@@ -40,10 +40,10 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
             "no environment light: rays that leave the scene just end",
         );
     }
-    if world.lights.len() <= 1 {
+    if !world.lights.needs_selection() {
         push(
             "shade: light-selection CDF walk",
-            "at most one emitting triangle (skipped by one test per light sample)",
+            "at most one light patch (a triangle, or two forming a parallelogram): nothing to choose",
         );
     }
     let lanes_nee = "shade: NEE of diffuse vertices in 8 lanes";

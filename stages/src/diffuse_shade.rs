@@ -198,11 +198,17 @@ fn shade_lanes<E: Estimator>(
     if E::NEE {
         let lights = &world.lights;
         let mut u_point = [[0.0; LANES]; 2];
-        let light: [u32; LANES] = std::array::from_fn(|lane| {
-            [u_point[0][lane], u_point[1][lane]] = uniform2(key[lane], d(dim::LIGHT_U));
-            let u_select = uniform(key[lane], d(dim::LIGHT_SELECT));
-            lights.select(u_select.min(1.0 - f32::EPSILON)) as u32
-        });
+        for (lane, &key) in key.iter().enumerate() {
+            [u_point[0][lane], u_point[1][lane]] = uniform2(key, d(dim::LIGHT_U));
+        }
+        let light: [u32; LANES] = if lights.needs_selection() {
+            key.map(|key| {
+                let u_select = uniform(key, d(dim::LIGHT_SELECT));
+                lights.select(u_select.min(1.0 - f32::EPSILON)) as u32
+            })
+        } else {
+            [0; LANES]
+        };
         NeeLanes {
             active,
             position: point.position,
@@ -452,7 +458,11 @@ mod tests {
     #[test]
     fn lanes_shade_as_the_per_path_loop_bit_for_bit() {
         let world = world();
-        assert!(world.lights.len() > 2, "two emitting materials");
+        let patches = world.lights.patches();
+        assert!(
+            patches.iter().any(|p| p.parallelogram) && patches.iter().any(|p| !p.parallelogram),
+            "a parallelogram light and a triangle light"
+        );
         for bounce in [0, 3] {
             for last in [false, true] {
                 let depth = Depth { bounce, last };

@@ -21,7 +21,7 @@
 
 use crate::hit_lanes::point_from_barycentric;
 use crate::lanes3::{Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin};
-use crate::lights::{LightTriangle, Lights};
+use crate::lights::{LightPatch, Lights};
 use crate::queue::{ShadowItem, ShadowQueue};
 use crate::shade::SHADOW_EPSILON;
 use glam::{Vec2, Vec3};
@@ -75,7 +75,7 @@ pub struct NeeJob {
     pub reflectance: Vec3,
     /// The path's throughput.
     pub throughput: Vec3,
-    /// The emitting triangle chosen.
+    /// The light patch chosen (an index into [`Lights::patches`]).
     pub light: u32,
     /// The uniform numbers that place the point on it.
     pub u_point: Vec2,
@@ -228,7 +228,7 @@ pub struct NeeLanes {
     pub reflectance: Lanes3,
     /// The paths' throughputs.
     pub throughput: Lanes3,
-    /// The emitting triangles chosen.
+    /// The light patches chosen (indices into [`Lights::patches`]).
     pub light: [u32; LANES],
     /// The uniform numbers that place the points on them.
     pub u_point: [f32x8; 2],
@@ -247,22 +247,26 @@ impl NeeLanes {
         light_share: f32,
         shadows: &mut ShadowQueue,
     ) {
-        let triangles = lights.triangles();
-        let chosen: [&LightTriangle; LANES] =
-            std::array::from_fn(|lane| &triangles[self.light[lane] as usize]);
+        let patches = lights.patches();
+        let chosen: [&LightPatch; LANES] =
+            std::array::from_fn(|lane| &patches[self.light[lane] as usize]);
         let light_lanes =
-            |field: fn(&LightTriangle) -> Vec3| Lanes3::from_fn(|lane| field(chosen[lane]));
+            |field: fn(&LightPatch) -> Vec3| Lanes3::from_fn(|lane| field(chosen[lane]));
         let v0 = light_lanes(|t| t.vertices[0]);
         let v1 = light_lanes(|t| t.vertices[1]);
         let v2 = light_lanes(|t| t.vertices[2]);
         let light_normal = light_lanes(|t| t.normal);
         let emission = light_lanes(|t| t.emission);
+        let parallelogram =
+            f32x8::from(chosen.map(|t| f32::from(u8::from(t.parallelogram)))).simd_gt(f32x8::ZERO);
 
-        // Lights::sample: uniform_triangle, point_from_barycentric, area_pdf.
-        let su = self.u_point[0].sqrt();
-        let b1 = self.u_point[1] * su;
-        let b2 = f32x8::ONE - su;
-        let (light_point, _) = point_from_barycentric(v0, v1, v2, b1, b2);
+        // Lights::sample: LightPatch::barycentric, point_from_barycentric, area_pdf.
+        let [u, v] = self.u_point;
+        let su = u.sqrt();
+        let b1 = parallelogram.select(u, v * su);
+        let b2 = parallelogram.select(v, f32x8::ONE - su);
+        let (mut light_point, _) = point_from_barycentric(v0, v1, v2, b1, b2);
+        light_point.error = light_point.error + light_lanes(|t| t.mismatch);
         let light_position = light_point.position;
         let pdf_area = (f32x8::splat(0.2126) * emission.x
             + f32x8::splat(0.7152) * emission.y
@@ -340,9 +344,11 @@ impl NeeLanes {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lights::LightTriangle;
     use crate::test_support::lcg;
 
-    /// Two emitters over the plane z = 0: one facing it, one facing away.
+    /// Three emitters over the plane z = 0: a triangle facing it, one facing away, and a
+    /// square (two triangles, sampled as one parallelogram) facing it.
     fn lights() -> Lights {
         let facing_down = LightTriangle {
             vertices: [
@@ -357,7 +363,20 @@ mod tests {
             normal: Vec3::Z,
             ..facing_down
         };
-        Lights::new(vec![facing_down, facing_up])
+        let square = |a: [f32; 2], b: [f32; 2], c: [f32; 2]| LightTriangle {
+            vertices: [a, b, c].map(|[x, y]| Vec3::new(x, y, 2.0)),
+            normal: Vec3::NEG_Z,
+            emission: Vec3::new(1.0, 2.0, 3.0),
+        };
+        let lights = Lights::new(vec![
+            facing_down,
+            facing_up,
+            square([2.0, 2.0], [2.0, 3.0], [3.0, 3.0]),
+            square([2.0, 2.0], [3.0, 3.0], [3.0, 2.0]),
+        ]);
+        assert_eq!(lights.len(), 3);
+        assert!(lights.patches()[2].parallelogram);
+        lights
     }
 
     fn jobs(n: usize) -> Vec<NeeJob> {
@@ -375,7 +394,7 @@ mod tests {
                     wo_z: 0.5 + 0.5 * r(),
                     reflectance: Vec3::splat(0.5 + 0.4 * r()),
                     throughput: Vec3::splat(1.0 + r()),
-                    light: (i % 2) as u32,
+                    light: (i % 3) as u32,
                     u_point: Vec2::new(0.5 + 0.5 * r(), 0.5 + 0.5 * r()),
                     slot: i as u32,
                 }
@@ -405,10 +424,10 @@ mod tests {
             let one_at_a_time = run(&jobs, 1, mis);
             assert_eq!(run(&jobs, CAPACITY, mis), one_at_a_time);
             assert_eq!(run(&jobs, 5, mis), one_at_a_time);
-            // Only the emitter facing the plane lights it.
-            assert_eq!(one_at_a_time.len(), 75);
+            // Only the emitters facing the plane light it.
+            assert_eq!(one_at_a_time.len(), 100);
             assert!(one_at_a_time.windows(2).all(|w| w[0].slot < w[1].slot));
-            assert!(one_at_a_time.iter().all(|s| s.slot % 2 == 0));
+            assert!(one_at_a_time.iter().all(|s| s.slot % 3 != 1));
         }
     }
 

@@ -303,7 +303,12 @@ fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     // Contribution from the light source: x' with density pdf_area per unit area, which
     // dω = cos θ' dA / |x' − p|² turns into light_pdf per solid angle.
     if E::NEE && !bsdf.is_delta_among::<F>() {
-        let u_select = uniform(key, d(dim::LIGHT_SELECT));
+        // One patch and no environment leave nothing to choose: skip that number's hash.
+        let u_select = if F::ENVIRONMENT || lights.needs_selection() {
+            uniform(key, d(dim::LIGHT_SELECT))
+        } else {
+            0.0
+        };
         let u_point = Vec2::from(uniform2(key, d(dim::LIGHT_U)));
         let deferred = match (batches.nee, bsdf) {
             (Some(batch), Bsdf::Lambertian { reflectance }) if !F::ENVIRONMENT => {
