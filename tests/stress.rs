@@ -38,12 +38,25 @@ fn lambert_polygon_irradiance(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
 /// the scene, the camera (between plane and light, looking straight down at the origin with
 /// a footprint far smaller than anything the irradiance varies over) and the exact radiance
 /// of the plane at the origin: ρ/π · Le · E.
-fn direct_light_case(size: f32, distance: f32, tilt_degrees: f32) -> (SceneInput, Camera, f64) {
+/// With `trapezoid` one corner of the square moves halfway in, so that the light is two
+/// triangles sampled one at a time rather than one parallelogram.
+fn direct_light_case(
+    size: f32,
+    distance: f32,
+    tilt_degrees: f32,
+    trapezoid: bool,
+) -> (SceneInput, Camera, f64) {
     let rho = 0.5f32;
     let h = 0.5 * size;
     let (sin, cos) = tilt_degrees.to_radians().sin_cos();
     let corner = |x: f32, y: f32| Vec3::new(x, y * cos, distance + y * sin);
-    let quad = [corner(-h, -h), corner(-h, h), corner(h, h), corner(h, -h)];
+    let last_x = if trapezoid { 0.5 * h } else { h };
+    let quad = [
+        corner(-h, -h),
+        corner(-h, h),
+        corner(h, h),
+        corner(last_x, -h),
+    ];
     let polygon: Vec<DVec3> = quad.iter().map(|v| v.as_dvec3()).collect();
     let unit = lambert_polygon_irradiance(DVec3::ZERO, DVec3::Z, &polygon);
     // Radiance chosen so that the plane's irradiance is about 1 whatever the geometry.
@@ -86,7 +99,8 @@ fn direct_light_case(size: f32, distance: f32, tilt_degrees: f32) -> (SceneInput
 
 /// Case 1: the plane's radiance under one polygonal light equals ρ/π · E from Lambert's
 /// formula, for lights from 1e-4 to 10 across, 1e-3 to 1e4 away, tilted up to 89.9°, with
-/// `mis` (the default). NEE alone (`cosine`, and the baselines `whitted` and `direct`, which
+/// `mis` (the default). The square light is sampled as one parallelogram; two trapezoids
+/// check sampling triangle by triangle, chosen in proportion to their areas. NEE alone (`cosine`, and the baselines `whitted` and `direct`, which
 /// are NEE alone at the first hit) is held to it only where the light is no wider
 /// than its distance: under a light 1000× wider than its distance its mean is carried by
 /// samples landing within about that distance of the foot point, a 1e-6 share of the light,
@@ -109,9 +123,27 @@ fn direct_light_from_one_polygon_equals_lamberts_formula() {
         (1.0, 1.0, 85.0),
         (1.0, 1.0, 89.9),
         (0.3, 1.0, -80.0),
-    ];
-    for (size, distance, tilt) in cases {
-        let (scene, camera, exact) = direct_light_case(size, distance, tilt);
+    ]
+    .map(|(size, distance, tilt)| (size, distance, tilt, false));
+    let trapezoids = [(1.0, 1.0, 0.0, true), (1.0, 1.0, 60.0, true)];
+    for (size, distance, tilt, trapezoid) in cases.into_iter().chain(trapezoids) {
+        let (scene, camera, exact) = direct_light_case(size, distance, tilt, trapezoid);
+        let world = World::build(&scene, camera, BvhKind::Bvh8).expect("world builds");
+        let parallelograms: Vec<bool> = world
+            .lights
+            .patches()
+            .iter()
+            .map(|p| p.parallelogram)
+            .collect();
+        let expected = if trapezoid {
+            vec![false, false]
+        } else {
+            vec![true]
+        };
+        assert_eq!(
+            parallelograms, expected,
+            "size {size} distance {distance} tilt {tilt}: which light patches are parallelograms"
+        );
         // `whitted` and `direct` (NEE at the first hit, then stop) are exact here too:
         // nothing but the light reaches the plane.
         let estimators: &[EstimatorKind] = if size <= distance {
@@ -137,7 +169,7 @@ fn direct_light_from_one_polygon_equals_lamberts_formula() {
             let (mean, se) = pooled_mean(&out.film);
             let z = (mean[0] - exact) / se[0];
             eprintln!(
-                "size {size:e} distance {distance:e} tilt {tilt}: {} {:.7} ± {:.2e} vs exact {exact:.7} (z {z:+.2})",
+                "size {size:e} distance {distance:e} tilt {tilt} trapezoid {trapezoid}: {} {:.7} ± {:.2e} vs exact {exact:.7} (z {z:+.2})",
                 estimator.name(),
                 mean[0],
                 se[0]
