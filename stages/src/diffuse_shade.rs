@@ -23,10 +23,10 @@ use crate::estimator::Estimator;
 use crate::hit_lanes::hit_point;
 use crate::lambertian_bounce::BounceLanes;
 use crate::lambertian_nee::NeeLanes;
-use crate::lanes3::{Lanes3, load_lanes};
+use crate::lanes3::Lanes3;
 use crate::policy::Depth;
 use crate::queue::{HitQueue, PathQueue, ShadowQueue, group_of_eight};
-use crate::rng::{dim, uniform, uniform2};
+use crate::rng::{dim, uniform, uniform2_lanes};
 use crate::shade::{ShadeCounts, emission_weight};
 use crate::world::{NO_HIT, Surface, World};
 use glam::Vec3;
@@ -197,10 +197,7 @@ fn shade_lanes<E: Estimator>(
 
     if E::NEE {
         let lights = &world.lights;
-        let mut u_point = [[0.0; LANES]; 2];
-        for (lane, &key) in key.iter().enumerate() {
-            [u_point[0][lane], u_point[1][lane]] = uniform2(key, d(dim::LIGHT_U));
-        }
+        let u_point = uniform2_lanes(&key, d(dim::LIGHT_U));
         let light: [u32; LANES] = if lights.needs_selection() {
             key.map(|key| {
                 let u_select = uniform(key, d(dim::LIGHT_SELECT));
@@ -220,10 +217,7 @@ fn shade_lanes<E: Estimator>(
             reflectance,
             throughput,
             light,
-            u_point: [
-                load_lanes(&u_point[0], 0, LANES),
-                load_lanes(&u_point[1], 0, LANES),
-            ],
+            u_point,
             slot: group_of_eight(&paths.slot, start, live),
         }
         .queue_shadow_rays(
@@ -240,10 +234,6 @@ fn shade_lanes<E: Estimator>(
         }
         return missed;
     }
-    let mut u = [[0.0; LANES]; 2];
-    for (lane, &key) in key.iter().enumerate() {
-        [u[0][lane], u[1][lane]] = uniform2(key, d(dim::DIRECTION_U));
-    }
     BounceLanes {
         active,
         path: std::array::from_fn(|lane| path(lane) as u32),
@@ -254,7 +244,7 @@ fn shade_lanes<E: Estimator>(
         wo_z,
         reflectance,
         throughput,
-        u: [load_lanes(&u[0], 0, LANES), load_lanes(&u[1], 0, LANES)],
+        u: uniform2_lanes(&key, d(dim::DIRECTION_U)),
     }
     .continue_paths(paths);
     missed

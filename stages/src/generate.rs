@@ -3,7 +3,7 @@
 use crate::camera::Camera;
 use crate::film::Tile;
 use crate::queue::{PathItem, PathQueue};
-use crate::rng::{SamplerKind, dim, sample_key, uniform2};
+use crate::rng::{SamplerKind, dim, sample_key, uniform2, uniform2_lanes};
 use glam::Vec3;
 use wide::f32x8;
 
@@ -40,9 +40,9 @@ impl BatchSamples {
 ///
 /// Slot `s · pixels + p` holds sample `first_sample + s` of the tile's pixel `p`, so the
 /// accumulate stage can add each pixel's samples in increasing sample order. Every path is
-/// [`camera_path`]'s, bit for bit; the directions are normalised eight at a time
-/// ([`Camera::directions`]), where one at a time their square root and division were most
-/// of this stage's time.
+/// [`camera_path`]'s, bit for bit; the jitters are drawn and the directions normalised
+/// eight at a time ([`crate::rng::uniform2_lanes`], [`Camera::directions`]), where one at
+/// a time the Sobol points, square roots and divisions were most of this stage's time.
 pub fn generate(
     camera: &Camera,
     batch: &BatchSamples,
@@ -57,13 +57,20 @@ pub fn generate(
         let live = LANES.min(n - start);
         let mut keys = [0u64; LANES];
         let (mut x, mut y) = ([0.0f32; LANES], [0.0f32; LANES]);
-        // Lanes past the batch's end keep film position (0, 0), a valid ray that is not
-        // stored.
-        for lane in 0..live {
-            let (px, py, sample) = slots.next();
-            (keys[lane], x[lane], y[lane]) = film_sample(camera, batch, px, py, sample);
+        for lane in 0..LANES {
+            // Lanes past the batch's end repeat its last path: a valid ray, not stored.
+            if lane < live {
+                let (px, py, sample) = slots.next();
+                keys[lane] =
+                    sample_key(batch.sampler, batch.seed, py * camera.width() + px, sample);
+                (x[lane], y[lane]) = (px as f32, py as f32);
+            } else {
+                (keys[lane], x[lane], y[lane]) = (keys[live - 1], x[live - 1], y[live - 1]);
+            }
         }
-        let directions = camera.directions(f32x8::from(x), f32x8::from(y));
+        // film_sample's jitter, eight paths at a time.
+        let [jx, jy] = uniform2_lanes(&keys, dim::PIXEL_X);
+        let directions = camera.directions(f32x8::from(x) + jx, f32x8::from(y) + jy);
         for (lane, &key) in keys.iter().enumerate().take(live) {
             let slot = start + lane;
             paths.set(slot, camera_item(camera, key, directions.lane(lane), slot));

@@ -19,7 +19,8 @@
 //! a pure function of (seed, pixel, sample, dimension). The key says which sampler made it
 //! (its top bit), so the kernels need no extra parameter.
 
-use crate::sobol_pair::sobol_pair;
+use crate::sobol_pair::{sobol_pair, sobol_pair_lanes};
+use wide::{f32x8, u32x8};
 
 /// Multiplier that spreads consecutive dimension counters over the 64-bit space
 /// (2^64 / golden ratio, as in SplitMix64).
@@ -121,6 +122,36 @@ pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
         return sobol_pair(key as u32, sobol_scramble(key, pair)).map(below_one);
     }
     [uniform(key, dim), uniform(key, dim + 1)]
+}
+
+/// [`uniform2`] for eight paths at once (lane `i` of each array from `keys[i]`), the same
+/// bits. Where every lane is a Sobol path at a dimension the sequence covers (all of a
+/// wave's first-bounce vertices under `--sampler sobol`), the eight 2D points are computed
+/// in SIMD lanes; otherwise lane by lane.
+#[inline(always)]
+pub fn uniform2_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
+    let sequence = keys.map(|key| from_sequence(key, dim));
+    if sequence == [false; 8] {
+        return [dim, dim + 1].map(|dim| f32x8::from(keys.map(|key| independent(key, dim))));
+    }
+    if sequence == [true; 8] {
+        return sobol_lanes(keys, dim);
+    }
+    let pairs = keys.map(|key| uniform2(key, dim));
+    [0, 1].map(|c| f32x8::from(pairs.map(|pair| pair[c])))
+}
+
+/// [`uniform2_lanes`] where every lane's numbers come from the sequence. Out of line: with
+/// this inlined into the caller and no branch of its own for independent lanes, the
+/// independent sampler's shade stage, which never runs it, was 13 % slower (BENCHMARKS.md,
+/// session 13); out of line and with that branch it is as fast as before.
+#[inline(never)]
+fn sobol_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
+    let (pair, _) = dim::sobol_pair(dim);
+    let index = u32x8::from(keys.map(|key| key as u32));
+    let seed = u32x8::from(keys.map(|key| sobol_scramble(key, pair)));
+    let below_one = f32x8::splat(1.0 - f32::EPSILON / 2.0);
+    sobol_pair_lanes(index, seed).map(|u| u.min(below_one))
 }
 
 /// Bounces whose decisions the Sobol sampler draws from the sequence (the camera's always
@@ -240,6 +271,48 @@ mod tests {
                     let [u, v] = uniform2(key, first);
                     assert_eq!(u.to_bits(), uniform(key, first).to_bits());
                     assert_eq!(v.to_bits(), uniform(key, first + 1).to_bits());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn uniform2_lanes_gives_the_numbers_of_uniform2() {
+        let keys_of = |sampler, first_sample: u32| -> [u64; 8] {
+            std::array::from_fn(|lane| {
+                sample_key(
+                    sampler,
+                    3,
+                    1000 + lane as u32,
+                    first_sample + 37 * lane as u32,
+                )
+            })
+        };
+        let sobol = keys_of(SamplerKind::Sobol, 5);
+        let mut mixed = sobol;
+        mixed[3] = keys_of(SamplerKind::Independent, 5)[3];
+        let mut past_the_sequence = sobol;
+        past_the_sequence[6] = sample_key(SamplerKind::Sobol, 3, 77, SOBOL_SAMPLES + 1);
+        for (case, keys) in [
+            ("sobol", sobol),
+            ("independent", keys_of(SamplerKind::Independent, 5)),
+            ("one independent lane", mixed),
+            ("one lane past the sequence", past_the_sequence),
+        ] {
+            for first in [
+                dim::PIXEL_X,
+                dim::at_bounce(0, dim::LIGHT_U),
+                dim::at_bounce(0, dim::DIRECTION_U),
+                dim::at_bounce(SOBOL_BOUNCES, dim::DIRECTION_U),
+            ] {
+                let [u, v] = uniform2_lanes(&keys, first);
+                for (lane, &key) in keys.iter().enumerate() {
+                    let [x, y] = uniform2(key, first);
+                    assert_eq!(
+                        (u.to_array()[lane].to_bits(), v.to_array()[lane].to_bits()),
+                        (x.to_bits(), y.to_bits()),
+                        "{case}, dimension {first}, lane {lane}"
+                    );
                 }
             }
         }

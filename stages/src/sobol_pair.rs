@@ -7,81 +7,105 @@
 //! cannot guess. It made a `--sampler sobol` render 1.75× as slow as an independent one
 //! (Cornell box, 64 spp, 2026-12-16), and the loop was the hottest code of the shade stage.
 //!
-//! Both dimensions have closed forms: dimension 0's generator matrix is the identity (the
-//! van der Corput sequence) and dimension 1's is Pascal's triangle mod 2, whose rows are
-//! applied here four index bits at a time from a 256-byte table built at compile time. The
-//! shuffle, the scramble and the seeds are the crate's own functions and constants, so the
-//! result is bit for bit `sobol_burley::sample_4d(index, 0, seed)[..2]`, which the tests
-//! check for every index.
+//! Both dimensions have closed forms. Dimension 0's generator matrix is the identity (the
+//! van der Corput sequence). Dimension 1's is Pascal's triangle mod 2: in the crate's
+//! bit-reversed form, index bit `p` (counted from the top) contributes row `p`, whose bit
+//! `j` is C(p, j) mod 2, which by Lucas's theorem is set exactly when the bits of `j` are a
+//! subset of those of `p`. So output bit `j` is the XOR of the index bits at every `p ⊇ j`:
+//! a superset transform over the 4-bit positions, four shift-mask-XOR steps on the whole
+//! word. The shuffle, the scramble and the seeds are the crate's own functions and
+//! constants, so the result is bit for bit `sobol_burley::sample_4d(index, 0, seed)[..2]`,
+//! which the tests check for every index. Having no tables and no loop, the same steps run
+//! on eight lanes at once ([`sobol_pair_lanes`]).
 
-use sobol_burley::parts::{Int4, hash, hash_int4, owen_scramble_int4_rev, owen_scramble_rev};
+use sobol_burley::parts::{hash, owen_scramble_rev};
+use wide::{f32x8, u32x8};
 
 /// The crate's salt for the seed of its index shuffle (`sobol_burley::sample_4d`).
 const SHUFFLE_SALT: u32 = 0x79c6_8e4a;
 /// The crate's multiplier of the seed in the per-dimension scramble.
 const SCRAMBLE_SEED_MULTIPLIER: u32 = 0x9c8f_2d3b;
-/// The crate's per-dimension constants of the scramble, dimensions 0 to 3 of a set.
-const SCRAMBLE_SALT: [u32; 4] = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
+/// The crate's constants of the scramble of dimensions 0 and 1 of a set.
+const SCRAMBLE_SALT: [u32; 2] = [0x912f_69ba, 0x174f_18ab];
+/// The constant `sobol_burley::parts::hash` XORs in first, so that 0 does not map to 0.
+const HASH_SALT: u32 = 0xe6fe_3beb;
 
-/// Dimension 1's direction vectors in the crate's bit-reversed form: vector `p` belongs to
-/// bit `p` counted from the top of the reversed index, and is row `p` of Pascal's
-/// triangle mod 2 (each row is the previous one XOR itself shifted by one).
-const fn pascal_rows() -> [u32; 16] {
-    let mut rows = [0u32; 16];
-    rows[0] = 1;
-    let mut p = 1;
-    while p < 16 {
-        rows[p] = rows[p - 1] ^ (rows[p - 1] << 1);
-        p += 1;
-    }
-    rows
-}
-
-/// `NIBBLE_TABLES[q][n]`: the XOR of dimension 1's vectors for the bits of nibble `n` when
-/// it is the `q`-th nibble (from the top) of the 16 index bits the crate uses.
-const NIBBLE_TABLES: [[u32; 16]; 4] = {
-    let rows = pascal_rows();
-    let mut tables = [[0u32; 16]; 4];
-    let mut q = 0;
-    while q < 4 {
-        let mut n = 0;
-        while n < 16 {
-            let mut xor = 0;
-            let mut b = 0;
-            while b < 4 {
-                // The nibble's highest bit is the earliest of its four positions.
-                if n & (8 >> b) != 0 {
-                    xor ^= rows[4 * q + b];
-                }
-                b += 1;
-            }
-            tables[q][n] = xor;
-            n += 1;
-        }
-        q += 1;
-    }
-    tables
-};
+/// `(mask, shift)` of the superset transform's steps: bit `j` with bit `b` of its position
+/// clear takes in bit `j + 2^b`.
+const SUPERSET_STEPS: [(u32, u32); 4] = [(0x5555, 1), (0x3333, 2), (0x0f0f, 4), (0x00ff, 8)];
 
 /// Dimensions 0 and 1 of sample `index` (< 2^16) of the Sobol sequence scrambled and
 /// shuffled by `seed`, each in [0, 1).
 #[inline(always)]
 pub fn sobol_pair(index: u32, seed: u32) -> [f32; 2] {
     let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash(seed ^ SHUFFLE_SALT));
-    let top = shuffled_rev >> 16;
-    let dim0_rev = (shuffled_rev & 0xffff_0000).reverse_bits();
-    let dim1_rev = NIBBLE_TABLES[0][(top >> 12) as usize & 0xf]
-        ^ NIBBLE_TABLES[1][(top >> 8) as usize & 0xf]
-        ^ NIBBLE_TABLES[2][(top >> 4) as usize & 0xf]
-        ^ NIBBLE_TABLES[3][top as usize & 0xf];
-    // The two scrambles run side by side in the crate's 4-lane integers (two lanes idle).
+    // The crate uses the top 16 bits of the shuffled index, reversed into the low ones.
+    let dim0_rev = shuffled_rev.reverse_bits() & 0xffff;
+    let mut dim1_rev = dim0_rev;
+    for (mask, shift) in SUPERSET_STEPS {
+        dim1_rev ^= (dim1_rev >> shift) & mask;
+    }
     let seed = seed.wrapping_mul(SCRAMBLE_SEED_MULTIPLIER);
-    let scramble = Int4::from(SCRAMBLE_SALT.map(|salt| seed ^ salt));
-    let sobol_rev = Int4::from([dim0_rev, dim1_rev, 0, 0]);
-    let [u, v, _, _] = owen_scramble_int4_rev(sobol_rev, hash_int4(scramble))
-        .reverse_bits()
-        .to_f32_norm();
-    [u, v]
+    [(dim0_rev, SCRAMBLE_SALT[0]), (dim1_rev, SCRAMBLE_SALT[1])].map(|(rev, salt)| {
+        let bits = owen_scramble_rev(rev, hash(seed ^ salt)).reverse_bits();
+        f32::from_bits((bits >> 9) | 0x3f80_0000) - 1.0
+    })
+}
+
+/// [`sobol_pair`] for eight (index, seed) pairs at once, lane by lane the same bits.
+#[inline(always)]
+pub fn sobol_pair_lanes(index: u32x8, seed: u32x8) -> [f32x8; 2] {
+    let shuffled_rev = owen_scramble_lanes(
+        reverse_bits(index),
+        hash_lanes(seed ^ u32x8::splat(SHUFFLE_SALT)),
+    );
+    let dim0_rev = reverse_bits(shuffled_rev) & u32x8::splat(0xffff);
+    let mut dim1_rev = dim0_rev;
+    for (mask, shift) in SUPERSET_STEPS {
+        dim1_rev ^= (dim1_rev >> shift) & u32x8::splat(mask);
+    }
+    let seed = seed * u32x8::splat(SCRAMBLE_SEED_MULTIPLIER);
+    [(dim0_rev, SCRAMBLE_SALT[0]), (dim1_rev, SCRAMBLE_SALT[1])].map(|(rev, salt)| {
+        let bits = reverse_bits(owen_scramble_lanes(
+            rev,
+            hash_lanes(seed ^ u32x8::splat(salt)),
+        ));
+        f32x8::from_bits((bits >> 9) | u32x8::splat(0x3f80_0000)) - f32x8::ONE
+    })
+}
+
+/// `sobol_burley::parts::hash` on each lane.
+#[inline(always)]
+fn hash_lanes(n: u32x8) -> u32x8 {
+    let mut n = n ^ u32x8::splat(HASH_SALT);
+    n ^= n >> 16;
+    n *= u32x8::splat(0x7feb_352d);
+    n ^= n >> 15;
+    n *= u32x8::splat(0x846c_a68b);
+    n ^ (n >> 16)
+}
+
+/// `sobol_burley::parts::owen_scramble_rev` on each lane.
+#[inline(always)]
+fn owen_scramble_lanes(n_rev: u32x8, scramble: u32x8) -> u32x8 {
+    let mut n = n_rev ^ (n_rev * u32x8::splat(0x3d20_adea));
+    n += scramble;
+    n *= (scramble >> 16) | u32x8::splat(1);
+    n ^= n * u32x8::splat(0x0552_6c56);
+    n ^ (n * u32x8::splat(0x53a2_2864))
+}
+
+/// `u32::reverse_bits` on each lane: swap halves, bytes, nibbles, pairs and bits.
+#[inline(always)]
+fn reverse_bits(x: u32x8) -> u32x8 {
+    let swap = |x: u32x8, mask: u32, shift: u32| {
+        ((x >> shift) & u32x8::splat(mask)) | ((x & u32x8::splat(mask)) << shift)
+    };
+    let x = (x >> 16) | (x << 16);
+    let x = swap(x, 0x00ff_00ff, 8);
+    let x = swap(x, 0x0f0f_0f0f, 4);
+    let x = swap(x, 0x3333_3333, 2);
+    swap(x, 0x5555_5555, 1)
 }
 
 #[cfg(test)]
@@ -102,6 +126,34 @@ mod tests {
                     (x.to_bits(), y.to_bits()),
                     (a.to_bits(), b.to_bits()),
                     "index {index}, seed {seed:#x}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lanes_give_the_scalar_bits() {
+        let mut state = 0x1234_5678_9abc_def0u64;
+        let mut next = || {
+            state = mix64(state);
+            state as u32
+        };
+        for round in 0..20_000 {
+            let index: [u32; 8] = std::array::from_fn(|_| next() & 0xffff);
+            let seed: [u32; 8] = std::array::from_fn(|lane| match (round, lane) {
+                (0, 0) => 0,
+                (0, 1) => u32::MAX,
+                _ => next(),
+            });
+            let [u, v] = sobol_pair_lanes(u32x8::from(index), u32x8::from(seed));
+            for lane in 0..8 {
+                let [x, y] = sobol_pair(index[lane], seed[lane]);
+                assert_eq!(
+                    (u.to_array()[lane].to_bits(), v.to_array()[lane].to_bits()),
+                    (x.to_bits(), y.to_bits()),
+                    "index {}, seed {:#x}",
+                    index[lane],
+                    seed[lane]
                 );
             }
         }
