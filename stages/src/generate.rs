@@ -61,8 +61,7 @@ pub fn generate(
             // Lanes past the batch's end repeat its last path: a valid ray, not stored.
             if lane < live {
                 let (px, py, sample) = slots.next();
-                keys[lane] =
-                    sample_key(batch.sampler, batch.seed, py * camera.width() + px, sample);
+                keys[lane] = film_sample_key(camera, batch, px, py, sample);
                 (x[lane], y[lane]) = (px as f32, py as f32);
             } else {
                 (keys[lane], x[lane], y[lane]) = (keys[live - 1], x[live - 1], y[live - 1]);
@@ -142,9 +141,15 @@ fn film_sample(
     y: u32,
     sample: u32,
 ) -> (u64, f32, f32) {
-    let key = sample_key(batch.sampler, batch.seed, y * camera.width() + x, sample);
+    let key = film_sample_key(camera, batch, x, y, sample);
     let [jx, jy] = uniform2(key, dim::PIXEL_X);
     (key, x as f32 + jx, y as f32 + jy)
+}
+
+/// The random-number key of sample `sample` of pixel (`x`, `y`).
+#[inline(always)]
+fn film_sample_key(camera: &Camera, batch: &BatchSamples, x: u32, y: u32, sample: u32) -> u64 {
+    sample_key(batch.sampler, batch.seed, y * camera.width() + x, sample)
 }
 
 /// A camera path with random-number key `key` leaving along `direction`, in slot `slot`.
