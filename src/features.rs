@@ -8,7 +8,10 @@ use wavepath_stages::bsdf::kinds;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
 use wavepath_stages::world::World;
-use wavepath_stages::{diffuse_shade, lambertian_bounce, lambertian_nee};
+use wavepath_stages::{camera_bins, diffuse_shade, lambertian_bounce, lambertian_nee};
+
+// The camera-bins reasons below name the block size and the triangle limit.
+const _: () = assert!(camera_bins::BLOCK_PIXELS == 8 && camera_bins::MAX_TRIANGLES == 16);
 
 /// The shade kernel of all-diffuse scenes lit by triangles ([`diffuse_shade`]).
 const DIFFUSE_STAGE: &str = "shade: the whole stage 8 vertices at a time (all-diffuse scenes)";
@@ -45,6 +48,14 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
             "shade: light-selection CDF walk",
             "at most one light patch (a triangle, or two forming a parallelogram): nothing to choose",
         );
+    }
+    if let Some(bins) = &world.camera_bins {
+        let reason = if bins.counts().over == 0 {
+            "every 8x8 pixel block sees at most 16 triangles: its camera rays test those (camera bins)"
+        } else {
+            "in the pixel blocks that see at most 16 triangles (camera bins); the others traverse it"
+        };
+        push("intersect: BVH traversal of camera rays", reason);
     }
     let lanes_nee = "shade: NEE of diffuse vertices in 8 lanes";
     let lanes_bounce = "shade: continuations of diffuse vertices in 8 lanes";

@@ -224,6 +224,11 @@ struct RenderArgs {
     /// ones compiled for the scene's features, for A/B. The image is the same.
     #[arg(long)]
     no_specialize: bool,
+    /// Trace every camera ray through the BVH, instead of testing the few triangles its 8x8
+    /// pixel block can see (camera bins: small scenes, bvh8 only), for A/B. Same image
+    /// statistics; not the same bits, as the two tests round differently at edges.
+    #[arg(long)]
+    no_camera_bins: bool,
     /// Random numbers: `independent` (hashed per dimension) or `sobol` (Owen-scrambled
     /// Sobol points, padded in pairs, for the camera and the first bounce of the first
     /// 65536 samples of each pixel; independent numbers elsewhere).
@@ -571,6 +576,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
             PipelineArg::Megakernel => PipelineKind::Megakernel,
         }),
         specialize: Some(!args.no_specialize),
+        camera_bins: Some(!args.no_camera_bins),
         sampler: Some(sampler_kind(args.sampler)),
     };
     if overrides.batch_paths == Some(0) {
@@ -674,6 +680,14 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         "seconds": output.seconds,
         "load_seconds": prepared.load_seconds,
         "bvh_build_seconds": prepared.world.build_time.as_secs_f64(),
+        "camera_bins": prepared.world.camera_bins.as_ref().map(|bins| {
+            let counts = bins.counts();
+            serde_json::json!({
+                "binned_blocks": counts.binned,
+                "bvh_blocks": counts.over,
+                "triangles_per_binned_block": counts.triangles as f64 / counts.binned as f64,
+            })
+        }),
         "paths": output.paths,
         "rays": output.profile.rays(),
         "paths_per_second": output.paths as f64 / output.seconds,

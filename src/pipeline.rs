@@ -30,7 +30,7 @@ use wavepath_stages::estimator::{Estimator, EstimatorKind, KernelVisitor, MAX_VE
 use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch};
 use wavepath_stages::film::FilmTile;
 use wavepath_stages::generate::{BatchSamples, generate};
-use wavepath_stages::intersect::intersect;
+use wavepath_stages::intersect::{intersect, intersect_camera};
 use wavepath_stages::megakernel::trace_paths;
 use wavepath_stages::occlude::occlude;
 use wavepath_stages::policy::{MAX_BRANCH_LEAVES, PathPolicy};
@@ -554,7 +554,11 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     while !paths.is_empty() {
         let traced = paths.len();
         let t = Instant::now();
-        intersect(world, paths, hits);
+        if bounce == 0 {
+            intersect_camera(world, &camera_samples.tile, paths, hits);
+        } else {
+            intersect(world, paths, hits);
+        }
         profile.record(Stage::Intersect, t, traced, traced);
         profile.closest_rays += traced as u64;
 

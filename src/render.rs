@@ -41,6 +41,8 @@ pub struct Overrides {
     pub specialize: Option<bool>,
     /// Random-number sequence.
     pub sampler: Option<SamplerKind>,
+    /// Whether camera rays may use the world's camera bins (default: yes).
+    pub camera_bins: Option<bool>,
 }
 
 /// A scene ready to render.
@@ -85,8 +87,11 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     let camera = scene
         .camera(width, height)
         .with_context(|| path.display().to_string())?;
-    let world = World::build(&scene.input, camera, overrides.bvh.unwrap_or_default())
+    let mut world = World::build(&scene.input, camera, overrides.bvh.unwrap_or_default())
         .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    if overrides.camera_bins == Some(false) {
+        world.camera_bins = None;
+    }
     let defaults = RenderSettings::default();
     let settings = RenderSettings {
         spp,

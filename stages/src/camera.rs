@@ -1,7 +1,7 @@
 //! The pinhole camera that turns film positions into primary rays.
 
 use crate::lanes3::Lanes3;
-use glam::Vec3;
+use glam::{DVec2, DVec3, Vec3};
 use wide::f32x8;
 
 /// Why a camera description cannot make rays.
@@ -89,6 +89,34 @@ impl Camera {
     /// Where rays start.
     pub fn origin(&self) -> Vec3 {
         self.origin
+    }
+
+    /// `point` in the camera's own coordinates, in f64: (c, sx · c, sy · c) such that
+    /// point − origin = c · (forward + sx · right + sy · up), the direction
+    /// [`Self::direction`] builds for film coordinates sx, sy (before normalising). Solved
+    /// against the basis as stored (f32, orthogonal only up to rounding), so it inverts the
+    /// rays the camera really makes. c > 0 in front of the camera.
+    pub fn camera_coordinates(&self, point: DVec3) -> DVec3 {
+        let (f, r, u) = (
+            self.forward.as_dvec3(),
+            self.right.as_dvec3(),
+            self.up.as_dvec3(),
+        );
+        // The inverse of the matrix [f r u] by cofactors: row i is (column j × column k) / det.
+        let det = f.dot(r.cross(u));
+        let d = point - self.origin.as_dvec3();
+        DVec3::new(r.cross(u).dot(d), u.cross(f).dot(d), f.cross(r).dot(d)) / det
+    }
+
+    /// The film position (x, y in pixels) of a point given in camera coordinates with c > 0:
+    /// the inverse of [`Self::direction`]'s sx = 2x/W − 1, sy = 1 − 2y/H.
+    pub fn film_position(&self, camera_coordinates: DVec3) -> DVec2 {
+        let p = camera_coordinates;
+        let (sx, sy) = (p.y / p.x, p.z / p.x);
+        DVec2::new(
+            (sx + 1.0) * 0.5 * f64::from(self.width),
+            (1.0 - sy) * 0.5 * f64::from(self.height),
+        )
     }
 
     /// The unit direction through film position (`x`, `y`) in pixels, (0, 0) being the

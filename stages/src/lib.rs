@@ -28,6 +28,7 @@ pub mod branch;
 pub mod bsdf;
 pub mod bvh8;
 pub mod camera;
+pub mod camera_bins;
 pub mod compact;
 pub mod diffuse_shade;
 pub mod distribution;

@@ -50,9 +50,14 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
     for (slot, gathered) in radiance.iter_mut().enumerate().take(n) {
         let mut path = camera_path(&world.camera, batch, slot);
         *gathered = Vec3::ZERO;
+        let pixel = batch.tile.pixel(slot % batch.tile.pixels());
         let mut bounce = 0;
         loop {
-            let (t, triangle) = world.closest_hit(path.origin, path.direction);
+            let (t, triangle) = if bounce == 0 {
+                world.camera_hit(pixel.0, pixel.1, path.direction)
+            } else {
+                world.closest_hit(path.origin, path.direction)
+            };
             counts.closest_rays += 1;
             let depth = policy.depth(bounce);
             let vertex = shade_vertex::<E, F>(world, depth, &mut path, gathered, triangle, t);

@@ -4,6 +4,7 @@
 use crate::bsdf::Bsdf;
 use crate::bvh8::Bvh8;
 use crate::camera::Camera;
+use crate::camera_bins::CameraBins;
 use crate::environment::Environment;
 use crate::lights::{LightTriangle, Lights, triangle_area};
 use crate::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
@@ -157,6 +158,9 @@ pub struct World {
     /// The probability that next-event estimation samples the environment rather than an
     /// emitting triangle (0 without an environment, 1 without emitting triangles).
     pub environment_selection: f32,
+    /// Each pixel block's candidate triangles for camera rays, with the BVH8 layout in
+    /// scenes small enough ([`crate::camera_bins`]).
+    pub camera_bins: Option<CameraBins>,
     /// Wall time of the BVH build.
     pub build_time: Duration,
     /// Whether the shade stage prefetches the triangles of hits it will shade next: only
@@ -253,7 +257,13 @@ impl World {
         let build_time = start.elapsed();
 
         let in_order = |i: &u32| &scene.triangles[*i as usize];
-        let triangles = order.iter().map(|&i| tris[i as usize]).collect();
+        let triangles: Vec<Triangle> = order.iter().map(|&i| tris[i as usize]).collect();
+        let camera_bins = match kind {
+            BvhKind::Bvh8 => CameraBins::new(&camera, &triangles),
+            // The other layouts back their hits off the surface (TRAVERSAL_BACKOFF): bins
+            // would not return the same distances.
+            BvhKind::Cwbvh | BvhKind::Binary => None,
+        };
         let surfaces = order
             .iter()
             .map(in_order)
@@ -302,6 +312,7 @@ impl World {
             lights,
             environment: scene.environment.clone(),
             environment_selection,
+            camera_bins,
             build_time,
             prefetch_hits: tris.len() * (size_of::<Triangle>() + size_of::<Surface>())
                 > WORTH_ABOVE_BYTES,
@@ -355,6 +366,21 @@ impl World {
             (hit.t - TRAVERSAL_BACKOFF, hit.primitive_id)
         } else {
             (f32::INFINITY, NO_HIT)
+        }
+    }
+
+    /// The closest hit of the camera ray of pixel (`x`, `y`) along the unit `direction`
+    /// from the camera's origin: through the pixel's block of [`Self::camera_bins`] where
+    /// it has one, else [`Self::closest_hit`].
+    #[inline(always)]
+    pub fn camera_hit(&self, x: u32, y: u32, direction: Vec3) -> (f32, u32) {
+        match self
+            .camera_bins
+            .as_ref()
+            .and_then(|bins| bins.closest_hit(x, y, direction))
+        {
+            Some(hit) => hit.unwrap_or((f32::INFINITY, NO_HIT)),
+            None => self.closest_hit(self.camera.origin(), direction),
         }
     }
 
