@@ -30,8 +30,8 @@
 //! - Projection is done in f64 against the camera's own (f32, not quite orthogonal) basis,
 //!   solved as a 3 × 3 system, so the film position of a vertex is that of the ray the
 //!   camera would generate through it up to f64 rounding. The ray the camera actually
-//!   generates is off by f32 rounding (10⁻⁶ of the film's size at most), and the watertight
-//!   test may accept a hit a few ulps outside an edge: both far inside the margin.
+//!   generates is off by f32 rounding (10⁻⁶ of the film's size at most), and either
+//!   triangle test may accept a hit a few ulps outside an edge: both far inside the margin.
 //! - A triangle is clipped (in f64, in the camera's coordinates) to the frustum of the film
 //!   widened by the margin, and the clipped polygon projected: a ray whose film position is
 //!   within the margin of a block can only meet the part of the triangle inside that
