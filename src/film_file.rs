@@ -12,7 +12,9 @@
 //!
 //! One text attribute of the header, `wavepath`, records how the samples were made, a
 //! `key=value` line each: `scene_hash` (of the scene's files), `estimator`, `sampler`,
-//! `seed`, `bvh`, `version` (these must match for films to be added), the `sample_ranges`
+//! `seed`, `bvh`, `camera_bins` (`off` under `--no-camera-bins`, see
+//! [`wavepath_stages::camera_bins`]),
+//! `version` (these must match for films to be added), the `sample_ranges`
 //! held (`0..4096`, or `0..8,16..24` after a merge with gaps), `spp`, `dropped`,
 //! `git_revision`, and `checksum`, a SHA-256 of the state, so that a corrupted file is
 //! refused rather than resumed from. One attribute, not one per key, because the EXR
@@ -57,6 +59,7 @@ impl FilmIdentity {
         scene_hash: &str,
         settings: &crate::pipeline::RenderSettings,
         bvh: wavepath_stages::world::BvhKind,
+        camera_bins: bool,
     ) -> Self {
         Self {
             fields: vec![
@@ -65,6 +68,10 @@ impl FilmIdentity {
                 ("sampler", settings.sampler.name().to_string()),
                 ("seed", settings.seed.to_string()),
                 ("bvh", format!("{bvh:?}").to_lowercase()),
+                (
+                    "camera_bins",
+                    if camera_bins { "on" } else { "off" }.to_string(),
+                ),
                 ("version", env!("CARGO_PKG_VERSION").to_string()),
             ],
         }
@@ -270,7 +277,7 @@ impl FilmState {
             }
         }
         let count = u32s("count")?.clone();
-        let template = FilmIdentity::new("", &Default::default(), Default::default());
+        let template = FilmIdentity::new("", &Default::default(), Default::default(), false);
         let identity = FilmIdentity {
             fields: template
                 .fields
@@ -509,7 +516,7 @@ mod tests {
     #[test]
     fn a_film_is_written_from_its_tiles_with_the_bytes_of_its_row_major_state() {
         let film = ragged_film();
-        let identity = FilmIdentity::new("scene", &Default::default(), Default::default());
+        let identity = FilmIdentity::new("scene", &Default::default(), Default::default(), false);
         let ranges: Vec<Range<u32>> = std::iter::once(3..9).collect();
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("film.exr");

@@ -601,6 +601,9 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         &scene_hash(&prepared.scene.sources)?,
         &prepared.settings,
         bvh_kind(args.bvh),
+        // The flag, not whether the scene got bins: that follows from the scene and the
+        // resolution, which are checked on their own.
+        !args.no_camera_bins,
     );
     let plan = CheckpointPlan {
         path: args.checkpoint.clone(),

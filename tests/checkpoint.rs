@@ -263,6 +263,7 @@ fn resume_refuses_checkpoints_of_other_scenes_settings_or_ranges_and_keeps_them(
     refused(&["--spp", "64", "--seed", "7"], "seed");
     refused(&["--spp", "64", "--estimator", "cosine"], "estimator");
     refused(&["--spp", "64", "--sampler", "sobol"], "sampler");
+    refused(&["--spp", "64", "--no-camera-bins"], "camera_bins");
     refused(&["--spp", "16"], "holds sample indices 0..32");
     refused(&["--sample-range", "8..64"], "holds sample indices 0..32");
     let mut narrower = render_args(&out, &["--spp", "64", "--checkpoint", ck_arg, "--resume"]);
