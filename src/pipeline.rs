@@ -555,7 +555,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
         let traced = paths.len();
         let t = Instant::now();
         if bounce == 0 {
-            intersect_camera(world, &camera_samples.tile, paths, hits);
+            intersect_camera(world, &camera_samples, paths, hits);
         } else {
             intersect(world, paths, hits);
         }

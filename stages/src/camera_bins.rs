@@ -83,8 +83,6 @@ pub struct CameraBins {
     /// Per block: how many packets (0 for a block no triangle overlaps: its rays miss).
     packet_count: Vec<u8>,
     packets: Vec<ConePacket>,
-    /// Triangle index (BVH order) of each packet lane, ascending within a block.
-    triangles: Vec<[u32; 8]>,
 }
 
 /// How a scene's blocks came out: for the build summary and the profile's left-out list.
@@ -147,7 +145,6 @@ impl CameraBins {
             first_packet: Vec::with_capacity(blocks),
             packet_count: Vec::with_capacity(blocks),
             packets: Vec::new(),
-            triangles: Vec::new(),
         };
         for list in &lists {
             if list.len() > MAX_TRIANGLES {
@@ -158,11 +155,8 @@ impl CameraBins {
             bins.first_packet.push(bins.packets.len() as u32);
             bins.packet_count.push(list.len().div_ceil(8) as u8);
             for chunk in list.chunks(8) {
-                let packed: Vec<Triangle> = chunk.iter().map(|&i| triangles[i as usize]).collect();
-                bins.packets.push(ConePacket::new(camera.origin(), &packed));
-                let mut names = [NO_TRIANGLE; 8];
-                names[..chunk.len()].copy_from_slice(chunk);
-                bins.triangles.push(names);
+                bins.packets
+                    .push(ConePacket::new(camera.origin(), chunk, triangles));
             }
         }
         (bins.counts().binned > 0).then_some(bins)
@@ -178,10 +172,10 @@ impl CameraBins {
             }
             counts.binned += 1;
             let packets = first as usize..first as usize + self.packet_count[block] as usize;
-            counts.triangles += self.triangles[packets]
+            counts.triangles += self.packets[packets]
                 .iter()
-                .flatten()
-                .filter(|&&t| t != NO_TRIANGLE)
+                .flat_map(|packet| packet.triangles)
+                .filter(|&t| t != NO_TRIANGLE)
                 .count();
         }
         counts
@@ -212,10 +206,7 @@ impl CameraBins {
         let d = [direction.x, direction.y, direction.z].map(f32x8::splat);
         let mut best: Option<(f32, u32)> = None;
         let mut t_best = f32::INFINITY;
-        for (packet, names) in self.packets[packets.clone()]
-            .iter()
-            .zip(&self.triangles[packets])
-        {
+        for packet in &self.packets[packets] {
             let (t, mut hits) = packet.intersect(self.origin, direction, &d, t_best);
             let t = t.to_array();
             while hits != 0 {
@@ -223,7 +214,7 @@ impl CameraBins {
                 hits &= hits - 1;
                 if t[lane] < t_best {
                     t_best = t[lane];
-                    best = Some((t[lane], names[lane]));
+                    best = Some((t[lane], packet.triangles[lane]));
                 }
             }
         }
@@ -246,6 +237,8 @@ struct ConePacket {
     offset: f32x8,
     /// The same triangles for [`PacketRay`]'s watertight test.
     exact: TrianglePacket<f32x8>,
+    /// Each lane's triangle index (BVH order); [`NO_TRIANGLE`] in an empty lane.
+    triangles: [u32; 8],
 }
 
 /// An edge's triple product d · ((a − o) × (b − o)) is trusted when it exceeds this times
@@ -259,8 +252,9 @@ struct ConePacket {
 const NEAR_EDGE: f32 = 1.0 / (1 << 18) as f32;
 
 impl ConePacket {
-    /// Packs `triangles` (1 to 8) seen from `origin`.
-    fn new(origin: Vec3, triangles: &[Triangle]) -> Self {
+    /// Packs the triangles `indices` (1 to 8) of `all` (BVH order) seen from `origin`.
+    fn new(origin: Vec3, indices: &[u32], all: &[Triangle]) -> Self {
+        let triangles: Vec<Triangle> = indices.iter().map(|&i| all[i as usize]).collect();
         let o = origin.as_dvec3();
         let mut edges = [[[0.0f32; 8]; 3]; 3];
         let mut edge_bounds = [[-1.0f32; 8]; 3];
@@ -289,7 +283,8 @@ impl ConePacket {
             edge_bounds: edge_bounds.map(f32x8::from),
             normal: normal.map(f32x8::from),
             offset: f32x8::from(offset),
-            exact: TrianglePacket::new(0, triangles),
+            exact: TrianglePacket::new(0, &triangles),
+            triangles: std::array::from_fn(|lane| *indices.get(lane).unwrap_or(&NO_TRIANGLE)),
         }
     }
 
@@ -456,7 +451,7 @@ fn overlaps(polygon: &[DVec2], lo: DVec2, hi: DVec2) -> bool {
 mod tests {
     use super::*;
     use crate::bvh8::Bvh8;
-    use crate::test_support::lcg;
+    use crate::test_support::{lcg, tri};
     use glam::Vec3A;
     use obvhs::BvhBuildParams;
     use obvhs::bvh2::builder::build_bvh2;
@@ -482,14 +477,6 @@ mod tests {
         let u = s.dot(p) / det;
         let v = d.dot(s.cross(e1)) / det;
         u.min(v).min(1.0 - u - v)
-    }
-
-    fn tri(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> Triangle {
-        Triangle {
-            v0: a.into(),
-            v1: b.into(),
-            v2: c.into(),
-        }
     }
 
     /// Random triangles in front of a camera, some large, pairs sharing an edge, a dense

@@ -83,8 +83,8 @@ pub fn generate(
 const LANES: usize = 8;
 
 /// The (x, y, sample) of a batch's slots in order, counted up rather than divided out of
-/// the slot index.
-struct CameraSlots {
+/// the slot index: for the generate stage, and for the intersect stage's camera rays.
+pub(crate) struct CameraSlots {
     tile: Tile,
     x: u32,
     y: u32,
@@ -92,7 +92,7 @@ struct CameraSlots {
 }
 
 impl CameraSlots {
-    fn new(batch: &BatchSamples) -> Self {
+    pub(crate) fn new(batch: &BatchSamples) -> Self {
         let tile = batch.tile;
         Self {
             tile,
@@ -105,7 +105,7 @@ impl CameraSlots {
     /// The next slot's pixel and sample index: the tile's pixels row by row, then the
     /// next sample.
     #[inline(always)]
-    fn next(&mut self) -> (u32, u32, u32) {
+    pub(crate) fn next(&mut self) -> (u32, u32, u32) {
         let current = (self.x, self.y, self.sample);
         self.x += 1;
         if self.x == self.tile.x0 + self.tile.width {

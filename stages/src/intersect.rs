@@ -2,7 +2,7 @@
 //! its camera rays, goes through [`intersect_camera`], which knows each ray's pixel and so
 //! can use the world's per-block triangle lists ([`crate::camera_bins`]).
 
-use crate::film::Tile;
+use crate::generate::{BatchSamples, CameraSlots};
 use crate::queue::{HitQueue, PathQueue};
 use crate::world::World;
 
@@ -17,24 +17,23 @@ pub fn intersect(world: &World, paths: &PathQueue, hits: &mut HitQueue) {
     }
 }
 
-/// [`intersect`] for a batch's camera rays, straight from the generate stage: slot
-/// `s · pixels + p` holds a ray from the camera's origin through the tile's pixel `p`, which
-/// picks its block of the world's camera bins ([`World::camera_hit`]).
-pub fn intersect_camera(world: &World, tile: &Tile, paths: &PathQueue, hits: &mut HitQueue) {
+/// [`intersect`] for the camera rays of `batch`, straight from the generate stage: each
+/// slot's ray starts at the camera's origin and goes through its pixel (in the generate
+/// stage's slot order), which picks its block of the world's camera bins
+/// ([`World::camera_hit`]).
+pub fn intersect_camera(
+    world: &World,
+    batch: &BatchSamples,
+    paths: &PathQueue,
+    hits: &mut HitQueue,
+) {
     let n = paths.len();
     hits.set_len(n);
-    let (mut x, mut y) = (tile.x0, tile.y0);
+    let mut slots = CameraSlots::new(batch);
     for i in 0..n {
+        let (x, y, _) = slots.next();
         let (t, triangle) = world.camera_hit(x, y, paths.direction[i]);
         hits.t[i] = t;
         hits.triangle[i] = triangle;
-        x += 1;
-        if x == tile.x0 + tile.width {
-            x = tile.x0;
-            y += 1;
-            if y == tile.y0 + tile.height {
-                y = tile.y0;
-            }
-        }
     }
 }
