@@ -19,7 +19,10 @@
 //! Memory. A million-triangle mesh's nodes (10 MB) and packets (58 MB) do not fit a core's
 //! L2, and each node visit would wait on a load the previous visit decided; so in trees
 //! larger than [`WORTH_ABOVE_BYTES`] (1 MiB) the traversal prefetches each inner child as it
-//! pushes it (big-mesh shadow rays +27 %, BENCHMARKS.md).
+//! pushes it (big-mesh shadow rays +27 %, BENCHMARKS.md). The nearest child, visited at
+//! once, cannot be prefetched that way; the wavefront's stages therefore traverse a queue's
+//! rays several at a time in turn, one visit each, prefetching whatever each visits next
+//! ([`in_turn`]; [`Bvh8::closest_hits`], [`Bvh8::occluded_each`]).
 //!
 //! Robustness. Triangle boxes come in padded by a few ulps of their own size and position
 //! (`PaddedTriangle` in [`crate::world`]), and the slab test widens each box's exit distance
@@ -27,13 +30,18 @@
 //! that the exact ray meets, and the leaves' test is watertight: no ray slips through a
 //! closed mesh (`tests/watertight.rs`).
 
+mod closest;
 mod collapse;
+mod in_turn;
+mod occlusion;
 
 use crate::prefetch::prefetch_lines;
 use crate::traversal_stack::TraversalStack;
 use crate::triangle_packet::{PacketRay, TrianglePacket};
+use closest::ClosestTraversal;
 use glam::{Vec3, Vec3A};
 use obvhs::faststack::{FastStack, HeapStack};
+use occlusion::OcclusionTraversal;
 use wide::{f32x4, f32x8};
 
 /// The most triangles a leaf holds: two packets.
@@ -213,70 +221,28 @@ impl Bvh8 {
     #[inline(always)]
     fn closest_hit_with(
         &self,
-        mut stack: impl FastStack<Entry>,
+        stack: impl FastStack<Entry>,
         origin: Vec3,
         direction: Vec3,
         t_max: f32,
     ) -> Option<(f32, u32)> {
-        let slab = SlabRay::new(origin, direction);
-        let ray = LeafRay::new(origin.into(), direction.into());
-        let mut best: Option<(f32, u32)> = None;
-        let mut t_best = t_max;
-        // The nearest child of the last node goes straight to `next` instead of through the
-        // stack.
-        let mut next = Some(0);
-        loop {
-            let child = match next.take() {
-                Some(child) => child,
-                None => match stack.pop() {
-                    Some(entry) if entry.t_enter <= t_best => entry.child,
-                    Some(_) => continue,
-                    None => break,
-                },
-            };
-            if child & LEAF != 0 {
-                if let Some(hit) = self.leaf_closest(&ray, child, t_best) {
-                    t_best = hit.0;
-                    best = Some(hit);
-                }
-                continue;
-            }
-            let node = &self.nodes[child as usize];
-            let (hits, t_enter) = slab.test(node, 0.0, t_best);
-            next = self.push_all_but_nearest(&mut stack, node, hits, t_enter);
-        }
-        best
+        let mut traversal = ClosestTraversal::new(stack, origin, direction, t_max);
+        while traversal.step::<false>(self) {}
+        traversal.best()
     }
 
     /// [`Self::occluded`] with a stack that holds at least `self.stack_size` entries.
     #[inline(always)]
     fn occluded_with(
         &self,
-        mut stack: impl FastStack<ChildRef>,
+        stack: impl FastStack<ChildRef>,
         origin: Vec3,
         direction: Vec3,
         t_max: f32,
     ) -> bool {
-        let slab = SlabRay::new(origin, direction);
-        let ray = LeafRay::new(origin.into(), direction.into());
-        // Any hit ends the query, so a node's leaves are tested as soon as the node is,
-        // before any of its inner children is descended.
-        stack.push(0);
-        while let Some(inner) = stack.pop() {
-            let node = &self.nodes[inner as usize];
-            let (mut hits, _) = slab.test(node, 0.0, t_max);
-            while hits != 0 {
-                let child = node.children[hits.trailing_zeros() as usize];
-                hits &= hits - 1;
-                if child & LEAF == 0 {
-                    self.prefetch_inner(child);
-                    stack.push(child);
-                } else if self.leaf_any(&ray, child, t_max) {
-                    return true;
-                }
-            }
-        }
-        false
+        let mut traversal = OcclusionTraversal::new(stack, origin, direction, t_max);
+        while traversal.step::<false>(self) {}
+        traversal.blocked()
     }
 
     /// Returns the nearest of the children in `hits` and pushes the others so that the nearer
@@ -324,10 +290,11 @@ impl Bvh8 {
 
     /// Starts loading `child`'s box planes into the cache if it is an inner node and the
     /// tree is large enough for that to pay ([`Self::prefetch`]). The traversal pops it a
-    /// few node visits later, by when the load has had time to arrive. Leaves are not
-    /// prefetched: in the occlusion traversal they are tested at once, and in the closest-
-    /// hit one most pushed leaves are culled before they are popped (prefetching them too
-    /// was slower on the big mesh, BENCHMARKS.md).
+    /// few node visits later, by when the load has had time to arrive. Pushed leaves are
+    /// not prefetched: a lone ray's occlusion traversal tests them at once, and in the
+    /// closest-hit one most are culled before they are popped (prefetching them too was
+    /// slower on the big mesh, BENCHMARKS.md). Rays taken in turn prefetch the one child
+    /// each visits next, leaf or not ([`Self::prefetch_child`]).
     #[inline(always)]
     fn prefetch_inner(&self, child: ChildRef) {
         if self.prefetch
@@ -335,6 +302,19 @@ impl Bvh8 {
             && let Some(node) = self.nodes.get(child as usize)
         {
             prefetch_lines(std::slice::from_ref(node));
+        }
+    }
+
+    /// Asks the cache for what a visit of `child` reads: an inner node's boxes, or a
+    /// leaf's packets.
+    #[inline(always)]
+    fn prefetch_child(&self, child: ChildRef) {
+        if child & LEAF == 0 {
+            if let Some(node) = self.nodes.get(child as usize) {
+                prefetch_lines(std::slice::from_ref(node));
+            }
+        } else {
+            prefetch_lines(self.leaf_packets(child));
         }
     }
 

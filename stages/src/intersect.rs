@@ -10,11 +10,12 @@ use crate::world::World;
 pub fn intersect(world: &World, paths: &PathQueue, hits: &mut HitQueue) {
     let n = paths.len();
     hits.set_len(n);
-    for i in 0..n {
-        let (t, triangle) = world.closest_hit(paths.origin[i], paths.direction[i]);
-        hits.t[i] = t;
-        hits.triangle[i] = triangle;
-    }
+    world.closest_hits(
+        &paths.origin[..n],
+        &paths.direction[..n],
+        &mut hits.t[..n],
+        &mut hits.triangle[..n],
+    );
 }
 
 /// [`intersect`] for the camera rays of `batch`, straight from the generate stage: each
@@ -27,6 +28,11 @@ pub fn intersect_camera(
     paths: &PathQueue,
     hits: &mut HitQueue,
 ) {
+    if world.camera_bins.is_none() {
+        // Camera rays are the queue's rays, from the camera's origin: the BVH's batch
+        // traversal ([`World::closest_hits`]) gives the same hits as `camera_hit`.
+        return intersect(world, paths, hits);
+    }
     let n = paths.len();
     hits.set_len(n);
     let mut slots = CameraSlots::new(batch);

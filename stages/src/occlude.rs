@@ -8,12 +8,18 @@ use glam::Vec3;
 /// the sample-radiance buffer `radiance`.
 /// Returns how many were unblocked.
 pub fn occlude(world: &World, shadows: &ShadowQueue, radiance: &mut [Vec3]) -> usize {
+    let n = shadows.len();
     let mut unblocked = 0;
-    for j in 0..shadows.len() {
-        if !world.occluded(shadows.origin[j], shadows.direction[j], shadows.distance[j]) {
-            radiance[shadows.slot[j] as usize] += shadows.contribution[j];
-            unblocked += 1;
-        }
-    }
+    world.occluded_each(
+        &shadows.origin[..n],
+        &shadows.direction[..n],
+        &shadows.distance[..n],
+        |j, blocked| {
+            if !blocked {
+                radiance[shadows.slot[j] as usize] += shadows.contribution[j];
+                unblocked += 1;
+            }
+        },
+    );
     unblocked
 }

@@ -369,6 +369,34 @@ impl World {
         }
     }
 
+    /// [`Self::closest_hit`] of each ray (`origins[i]`, `directions[i]`), written to
+    /// `t[i]` and `triangle[i]`. Bit for bit the same hits, but an 8-wide BVH too large for
+    /// the caches traverses several rays in turn to hide its loads
+    /// ([`Bvh8::closest_hits`]).
+    pub fn closest_hits(
+        &self,
+        origins: &[Vec3],
+        directions: &[Vec3],
+        t: &mut [f32],
+        triangle: &mut [u32],
+    ) {
+        let n = origins
+            .len()
+            .min(directions.len())
+            .min(t.len())
+            .min(triangle.len());
+        match &self.accel {
+            Accel::Bvh8(bvh) => bvh.closest_hits(&origins[..n], &directions[..n], |i, hit| {
+                (t[i], triangle[i]) = hit.unwrap_or((f32::INFINITY, NO_HIT));
+            }),
+            _ => {
+                for i in 0..n {
+                    (t[i], triangle[i]) = self.closest_hit(origins[i], directions[i]);
+                }
+            }
+        }
+    }
+
     /// The closest hit of the camera ray of pixel (`x`, `y`) along the unit `direction`
     /// from the camera's origin: through the pixel's block of [`Self::camera_bins`] where
     /// it has one, else [`Self::closest_hit`].
@@ -381,6 +409,27 @@ impl World {
         {
             Some(hit) => hit.unwrap_or((f32::INFINITY, NO_HIT)),
             None => self.closest_hit(self.camera.origin(), direction),
+        }
+    }
+
+    /// [`Self::occluded`] of each segment (`origins[i]`, `directions[i]`, `distances[i]`),
+    /// handed to `blocked(i, …)`; an 8-wide BVH too large for the caches traverses
+    /// several segments in turn ([`Bvh8::occluded_each`]).
+    pub fn occluded_each(
+        &self,
+        origins: &[Vec3],
+        directions: &[Vec3],
+        distances: &[f32],
+        mut blocked: impl FnMut(usize, bool),
+    ) {
+        match &self.accel {
+            Accel::Bvh8(bvh) => bvh.occluded_each(origins, directions, distances, blocked),
+            _ => {
+                let n = origins.len().min(directions.len()).min(distances.len());
+                for i in 0..n {
+                    blocked(i, self.occluded(origins[i], directions[i], distances[i]));
+                }
+            }
         }
     }
 

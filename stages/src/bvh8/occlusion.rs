@@ -1,0 +1,146 @@
+//! The occlusion traversal as a state that makes one visit per step: run to its end for one
+//! ray ([`Bvh8::occluded`]), or taking turns with other rays' ([`Bvh8::occluded_each`],
+//! [`in_turn`]).
+
+use super::in_turn::{Stepwise, in_turn};
+use super::{Bvh8, ChildRef, LEAF, LeafRay, SMALL_STACK, SlabRay};
+use crate::traversal_stack::TraversalStack;
+use glam::Vec3;
+use obvhs::faststack::FastStack;
+
+/// One shadow ray's traversal between visits.
+pub(super) struct OcclusionTraversal<S> {
+    slab: SlabRay,
+    ray: LeafRay,
+    t_max: f32,
+    /// Inner nodes still to visit and, when stepping `AHEAD`, leaves still to test.
+    stack: S,
+    blocked: bool,
+}
+
+impl<S: FastStack<ChildRef>> OcclusionTraversal<S> {
+    /// The traversal of the segment from `origin` along `direction` within (0, `t_max`],
+    /// before its first visit (the root).
+    #[inline(always)]
+    pub(super) fn new(mut stack: S, origin: Vec3, direction: Vec3, t_max: f32) -> Self {
+        stack.push(0);
+        Self {
+            slab: SlabRay::new(origin, direction),
+            ray: LeafRay::new(origin.into(), direction.into()),
+            t_max,
+            stack,
+            blocked: false,
+        }
+    }
+
+    /// Starts another segment's traversal in place (a new one would copy the stack's
+    /// uninitialised array).
+    #[inline(always)]
+    fn restart(&mut self, origin: Vec3, direction: Vec3, t_max: f32) {
+        self.slab = SlabRay::new(origin, direction);
+        self.ray = LeafRay::new(origin.into(), direction.into());
+        self.t_max = t_max;
+        self.stack.clear();
+        self.stack.push(0);
+        self.blocked = false;
+    }
+
+    /// Visits the next stacked child. Any hit ends the query, so a node's leaves go before
+    /// its inner children: alone (`AHEAD` false) they are tested as soon as the node is;
+    /// taking turns (`AHEAD`) they are stacked above the inner children and asked of the
+    /// cache, each tested at a later step. Inner children are asked of the cache when
+    /// stacked, in trees worth it ([`Bvh8::prefetch_inner`]). Returns whether the traversal
+    /// goes on.
+    #[inline(always)]
+    pub(super) fn step<const AHEAD: bool>(&mut self, bvh: &Bvh8) -> bool {
+        let Some(child) = self.stack.pop() else {
+            return false;
+        };
+        if child & LEAF != 0 {
+            if bvh.leaf_any(&self.ray, child, self.t_max) {
+                return self.block();
+            }
+            return !self.stack.is_empty();
+        }
+        let node = &bvh.nodes[child as usize];
+        let (hits, _) = self.slab.test(node, 0.0, self.t_max);
+        let mut inner = hits;
+        while inner != 0 {
+            let slot = inner.trailing_zeros() as usize;
+            inner &= inner - 1;
+            let child = node.children[slot];
+            if child & LEAF == 0 {
+                bvh.prefetch_inner(child);
+                self.stack.push(child);
+            } else if !AHEAD && bvh.leaf_any(&self.ray, child, self.t_max) {
+                return self.block();
+            }
+        }
+        if AHEAD {
+            let mut leaves = hits;
+            while leaves != 0 {
+                let child = node.children[leaves.trailing_zeros() as usize];
+                leaves &= leaves - 1;
+                if child & LEAF != 0 {
+                    bvh.prefetch_child(child);
+                    self.stack.push(child);
+                }
+            }
+        }
+        !self.stack.is_empty()
+    }
+
+    /// Ends the traversal with a blocker found; emptying the stack makes further steps
+    /// return false.
+    #[inline(always)]
+    fn block(&mut self) -> bool {
+        self.blocked = true;
+        self.stack.clear();
+        false
+    }
+
+    /// Whether the traversal found a blocker.
+    #[inline(always)]
+    pub(super) fn blocked(&self) -> bool {
+        self.blocked
+    }
+}
+
+impl<S: FastStack<ChildRef>> Stepwise for OcclusionTraversal<S> {
+    #[inline(always)]
+    fn step_ahead(&mut self, bvh: &Bvh8) -> bool {
+        self.step::<true>(bvh)
+    }
+}
+
+impl Bvh8 {
+    /// [`Self::occluded`] of each segment (`origins[i]`, `directions[i]`, `t_max[i]`),
+    /// handed to `blocked(i, …)`. In trees worth prefetching ([`Self::prefetch`]) the
+    /// segments are traversed [`in_turn`], which hides the loads of their nodes and leaves
+    /// behind each other's visits.
+    pub fn occluded_each(
+        &self,
+        origins: &[Vec3],
+        directions: &[Vec3],
+        t_max: &[f32],
+        mut blocked: impl FnMut(usize, bool),
+    ) {
+        let n = origins.len().min(directions.len()).min(t_max.len());
+        if !self.prefetch || self.stack_size > SMALL_STACK {
+            for i in 0..n {
+                blocked(i, self.occluded(origins[i], directions[i], t_max[i]));
+            }
+            return;
+        }
+        in_turn(
+            self,
+            n,
+            |i| {
+                let stack = TraversalStack::<ChildRef, SMALL_STACK>::new();
+                OcclusionTraversal::new(stack, origins[i], directions[i], t_max[i])
+            },
+            |t, i| t.restart(origins[i], directions[i], t_max[i]),
+            |i, t| blocked(i, t.blocked()),
+        );
+    }
+}
