@@ -13,8 +13,12 @@ pub(super) struct OcclusionTraversal<S> {
     slab: SlabRay,
     ray: LeafRay,
     t_max: f32,
-    /// Inner nodes still to visit and, when stepping `AHEAD`, leaves still to test.
+    /// Inner nodes still to visit.
     stack: S,
+    /// When stepping `AHEAD`: the slots of the leaves of node `pending_node` that the
+    /// next step tests first (bit i for slot i).
+    pending_leaves: u32,
+    pending_node: ChildRef,
     blocked: bool,
 }
 
@@ -29,6 +33,8 @@ impl<S: FastStack<ChildRef>> OcclusionTraversal<S> {
             ray: LeafRay::new(origin.into(), direction.into()),
             t_max,
             stack,
+            pending_leaves: 0,
+            pending_node: 0,
             blocked: false,
         }
     }
@@ -42,56 +48,59 @@ impl<S: FastStack<ChildRef>> OcclusionTraversal<S> {
         self.t_max = t_max;
         self.stack.clear();
         self.stack.push(0);
+        self.pending_leaves = 0;
         self.blocked = false;
     }
 
-    /// Visits the next stacked child. Any hit ends the query, so a node's leaves go before
-    /// its inner children: alone (`AHEAD` false) they are tested as soon as the node is;
-    /// taking turns (`AHEAD`) they are stacked above the inner children and asked of the
-    /// cache, each tested at a later step. Inner children are asked of the cache when
-    /// stacked, in trees worth it ([`Bvh8::prefetch_inner`]). Returns whether the traversal
-    /// goes on.
+    /// Any hit ends the query, so a node's leaves are tested before any of its inner
+    /// children is visited: alone (`AHEAD` false) as soon as the node's boxes are; taking
+    /// turns (`AHEAD`), the leaves the ray enters are asked of the cache and tested all
+    /// together at the start of the next step, which then visits the next stacked inner
+    /// node. Inner children are asked of the cache when stacked, in trees worth it
+    /// ([`Bvh8::prefetch_inner`]). Returns whether the traversal goes on.
     #[inline(always)]
     pub(super) fn step<const AHEAD: bool>(&mut self, bvh: &Bvh8) -> bool {
-        let Some(child) = self.stack.pop() else {
+        if AHEAD && self.pending_leaves != 0 {
+            let node = &bvh.nodes[self.pending_node as usize];
+            let mut leaves = self.pending_leaves;
+            self.pending_leaves = 0;
+            while leaves != 0 {
+                let child = node.children[leaves.trailing_zeros() as usize];
+                leaves &= leaves - 1;
+                if bvh.leaf_any(&self.ray, child, self.t_max) {
+                    return self.block();
+                }
+            }
+        }
+        let Some(inner) = self.stack.pop() else {
             return false;
         };
-        if child & LEAF != 0 {
-            if bvh.leaf_any(&self.ray, child, self.t_max) {
-                return self.block();
-            }
-            return !self.stack.is_empty();
-        }
-        let node = &bvh.nodes[child as usize];
-        let (hits, _) = self.slab.test(node, 0.0, self.t_max);
-        let mut inner = hits;
-        while inner != 0 {
-            let slot = inner.trailing_zeros() as usize;
-            inner &= inner - 1;
-            let child = node.children[slot];
+        let node = &bvh.nodes[inner as usize];
+        let (mut hits, _) = self.slab.test(node, 0.0, self.t_max);
+        let mut leaves = 0;
+        while hits != 0 {
+            let slot = hits.trailing_zeros();
+            hits &= hits - 1;
+            let child = node.children[slot as usize];
             if child & LEAF == 0 {
                 bvh.prefetch_inner(child);
                 self.stack.push(child);
-            } else if !AHEAD && bvh.leaf_any(&self.ray, child, self.t_max) {
+            } else if AHEAD {
+                bvh.prefetch_child(child);
+                leaves |= 1 << slot;
+            } else if bvh.leaf_any(&self.ray, child, self.t_max) {
                 return self.block();
             }
         }
         if AHEAD {
-            let mut leaves = hits;
-            while leaves != 0 {
-                let child = node.children[leaves.trailing_zeros() as usize];
-                leaves &= leaves - 1;
-                if child & LEAF != 0 {
-                    bvh.prefetch_child(child);
-                    self.stack.push(child);
-                }
-            }
+            self.pending_node = inner;
+            self.pending_leaves = leaves;
         }
-        !self.stack.is_empty()
+        self.pending_leaves != 0 || !self.stack.is_empty()
     }
 
-    /// Ends the traversal with a blocker found; emptying the stack makes further steps
-    /// return false.
+    /// Ends the traversal with a blocker found; emptying the stack (the pending leaves
+    /// are already taken) makes further steps return false.
     #[inline(always)]
     fn block(&mut self) -> bool {
         self.blocked = true;
