@@ -11,9 +11,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 use wavepath::pipeline::{RenderSettings, render};
 use wavepath::plot::{Panel, plot_panels};
-use wavepath::procedural::displaced_sphere;
+use wavepath::procedural::{displaced_sphere, flat_input_triangles};
 use wavepath::render::{Overrides, prepare};
-use wavepath_stages::world::{BvhKind, InputTriangle, SceneInput, World};
+use wavepath_stages::world::{BvhKind, SceneInput, World};
 
 const REPEATS: usize = 3;
 
@@ -91,14 +91,7 @@ fn main() -> Result<()> {
     for v in [16u32, 32, 64, 128, 256, 512, 1024] {
         let mut input = scene.input.clone();
         let sphere = displaced_sphere(2 * v, v, Vec3::new(0.25, 0.45, 0.25), 0.3);
-        input
-            .triangles
-            .extend(sphere.into_iter().map(|positions| InputTriangle {
-                positions,
-                normals: None,
-                uvs: None,
-                material: white,
-            }));
+        input.triangles.extend(flat_input_triangles(sphere, white));
         let triangles = input.triangles.len() as f64;
         let p = measure(&input, scene, 128, &base)?;
         record("triangles", triangles, &p);

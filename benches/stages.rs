@@ -4,12 +4,19 @@
 //! wave. What the per-stage profile attributes to a stage inside a render, isolated from
 //! the others (no cache left warm by the previous stage but its own input).
 //!
+//! A second group traces the big mesh's incoherent rays (the Cornell box with the
+//! million-triangle displaced sphere of `scenes/bigmesh/`, made in memory) through the
+//! intersect and occlude stages' queue traversal, rays in turn, and through the lone-ray
+//! traversal the per-path loop uses, on the same rays.
+//!
 //! Run: `cargo bench --bench stages`
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use std::path::Path;
 use std::time::Duration;
+use wavepath::procedural::{displaced_sphere, flat_input_triangles};
+use wavepath::raybench::{Query, ray_sets};
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::accumulate::accumulate;
 use wavepath_stages::bsdf::kinds;
@@ -24,7 +31,7 @@ use wavepath_stages::policy::PathPolicy;
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
 use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::shade::shade;
-use wavepath_stages::world::World;
+use wavepath_stages::world::{BvhKind, World};
 
 /// The kernels the Cornell box runs: flat shading, no environment, no textures, diffuse only.
 type Cornell = Features<false, false, false, { kinds::LAMBERTIAN }>;
@@ -179,5 +186,77 @@ fn stages(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, stages);
+/// Rays per traced set: enough that the nodes they visit do not stay in the 32 MiB L3
+/// between iterations, as a render's rays would not.
+const BIG_MESH_RAYS: usize = 1 << 18;
+
+fn big_mesh_rays(c: &mut Criterion) {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box/scene.toml");
+    let Ok(prepared) = prepare(&scene, &Overrides::default(), |_| {}) else {
+        panic!("the Cornell box scene must load");
+    };
+    let mut input = prepared.scene.input.clone();
+    // The sphere is not a light (the shadow rays aim at the box's light, as in
+    // `wavepath rays`); which other material it has does not matter to rays.
+    let Some(material) = input
+        .triangles
+        .iter()
+        .map(|t| t.material)
+        .find(|&m| !input.materials[m as usize].is_emissive())
+    else {
+        panic!("the Cornell box has a material that does not emit");
+    };
+    // `wavepath gen displaced-sphere`'s defaults: the mesh of scenes/bigmesh/.
+    let sphere = displaced_sphere(1024, 512, Vec3::new(0.25, 0.45, 0.25), 0.3);
+    input
+        .triangles
+        .extend(flat_input_triangles(sphere, material));
+    let Ok(world) = World::build(&input, prepared.world.camera, BvhKind::Bvh8) else {
+        panic!("the big mesh must build");
+    };
+    let Ok(sets) = ray_sets(&world, BIG_MESH_RAYS, 1) else {
+        panic!("ray sets");
+    };
+    let mut group = c.benchmark_group("big_mesh_rays");
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(6))
+        .throughput(Throughput::Elements(BIG_MESH_RAYS as u64));
+    let (mut t, mut triangle) = (vec![0.0; BIG_MESH_RAYS], vec![0; BIG_MESH_RAYS]);
+    for set in sets.iter().filter(|set| set.name != "primary") {
+        let (o, d, tfar) = (&set.origins, &set.directions, &set.tfar);
+        match set.query {
+            Query::Closest => {
+                group.bench_function(format!("{}_closest_in_turn", set.name), |b| {
+                    b.iter(|| world.closest_hits(o, d, &mut t, &mut triangle))
+                });
+                group.bench_function(format!("{}_closest_alone", set.name), |b| {
+                    b.iter(|| {
+                        for i in 0..o.len() {
+                            (t[i], triangle[i]) = world.closest_hit(o[i], d[i]);
+                        }
+                    })
+                });
+            }
+            Query::Occluded => {
+                let mut blocked = 0usize;
+                group.bench_function(format!("{}_occluded_in_turn", set.name), |b| {
+                    b.iter(|| world.occluded_each(o, d, tfar, |_, hit| blocked += usize::from(hit)))
+                });
+                group.bench_function(format!("{}_occluded_alone", set.name), |b| {
+                    b.iter(|| {
+                        for i in 0..o.len() {
+                            blocked += usize::from(world.occluded(o[i], d[i], tfar[i]));
+                        }
+                    })
+                });
+                std::hint::black_box(blocked);
+            }
+        }
+    }
+    std::hint::black_box((&t, &triangle));
+    group.finish();
+}
+
+criterion_group!(benches, stages, big_mesh_rays);
 criterion_main!(benches);

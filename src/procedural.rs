@@ -5,6 +5,7 @@
 use glam::Vec3;
 use std::collections::HashMap;
 use std::io::{self, Write};
+use wavepath_stages::world::InputTriangle;
 
 /// A geodesic unit sphere: the icosahedron with each face split into 4 `levels` times and
 /// the new vertices pushed onto the sphere; 20 · 4^levels triangles, counter-clockwise seen
@@ -183,6 +184,20 @@ pub fn write_obj(
         }
     }
     Ok(())
+}
+
+/// `triangles` as scene input of one `material`, flat-shaded and without texture
+/// coordinates: how the benchmarks put a generated mesh into a loaded scene.
+pub fn flat_input_triangles(
+    triangles: Vec<[Vec3; 3]>,
+    material: u32,
+) -> impl Iterator<Item = InputTriangle> {
+    triangles.into_iter().map(move |positions| InputTriangle {
+        positions,
+        normals: None,
+        uvs: None,
+        material,
+    })
 }
 
 #[cfg(test)]
