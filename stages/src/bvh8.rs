@@ -314,7 +314,12 @@ impl Bvh8 {
                 prefetch_lines(std::slice::from_ref(node));
             }
         } else {
-            prefetch_lines(self.leaf_packets(child));
+            // One packet at a time: a slice of known size is prefetched without a loop.
+            let first = (child & !(LEAF | TWO_PACKETS)) as usize;
+            let count = if child & TWO_PACKETS != 0 { 2 } else { 1 };
+            for packet in self.packets.iter().skip(first).take(count) {
+                prefetch_lines(std::slice::from_ref(packet));
+            }
         }
     }
 
