@@ -107,8 +107,8 @@ impl<S: FastStack<Entry>> Stepwise for ClosestTraversal<S> {
 
 impl Bvh8 {
     /// [`Self::closest_hit`] of each ray (`origins[i]`, `directions[i]`) within (0, ∞),
-    /// handed to `hit(i, …)` as (distance, triangle) or `None`. In trees worth prefetching
-    /// ([`Self::prefetch`]) the rays are traversed [`in_turn`], which hides the loads of
+    /// handed to `hit(i, …)` as (distance, triangle) or `None`. Where the tree
+    /// [`Self::takes_turns`], the rays are traversed [`in_turn`], which hides the loads of
     /// their nodes behind each other's visits; the hits are [`Self::closest_hit`]'s, bit for
     /// bit.
     pub fn closest_hits(
@@ -118,7 +118,7 @@ impl Bvh8 {
         mut hit: impl FnMut(usize, Option<(f32, u32)>),
     ) {
         let n = origins.len().min(directions.len());
-        if !self.prefetch || self.stack_size > SMALL_STACK {
+        if !self.takes_turns() {
             for i in 0..n {
                 hit(
                     i,

@@ -10,12 +10,22 @@
 //! (Kocberber et al., "Asynchronous Memory Access Chaining", VLDB 2015). Each ray's visits,
 //! and so its result, are those of its traversal alone.
 
+use super::{Bvh8, SMALL_STACK};
+
 /// Rays traversed in turn. A cache miss to memory costs a few hundred cycles and a visit a
 /// few tens, so a handful hide it; 8 and 16 traced the big mesh's rays equally fast, 4 and
 /// 2 slower (BENCHMARKS.md, "Big-mesh rays in turn").
 pub(super) const IN_FLIGHT: usize = 8;
 
-use super::Bvh8;
+impl Bvh8 {
+    /// Whether a queue's rays are traversed [`in_turn`]: in trees worth prefetching
+    /// ([`Self::prefetch`]), and shallow enough for each lane's stack to stay on the call
+    /// stack; otherwise one ray at a time.
+    #[inline(always)]
+    pub(super) fn takes_turns(&self) -> bool {
+        self.prefetch && self.stack_size <= SMALL_STACK
+    }
+}
 
 /// A traversal that can be interrupted after any visit.
 pub(super) trait Stepwise {

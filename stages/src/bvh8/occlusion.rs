@@ -124,9 +124,9 @@ impl<S: FastStack<ChildRef>> Stepwise for OcclusionTraversal<S> {
 
 impl Bvh8 {
     /// [`Self::occluded`] of each segment (`origins[i]`, `directions[i]`, `t_max[i]`),
-    /// handed to `blocked(i, …)`. In trees worth prefetching ([`Self::prefetch`]) the
-    /// segments are traversed [`in_turn`], which hides the loads of their nodes and leaves
-    /// behind each other's visits.
+    /// handed to `blocked(i, …)`. Where the tree [`Self::takes_turns`], the segments are
+    /// traversed [`in_turn`], which hides the loads of their nodes and leaves behind each
+    /// other's visits.
     pub fn occluded_each(
         &self,
         origins: &[Vec3],
@@ -135,7 +135,7 @@ impl Bvh8 {
         mut blocked: impl FnMut(usize, bool),
     ) {
         let n = origins.len().min(directions.len()).min(t_max.len());
-        if !self.prefetch || self.stack_size > SMALL_STACK {
+        if !self.takes_turns() {
             for i in 0..n {
                 blocked(i, self.occluded(origins[i], directions[i], t_max[i]));
             }
