@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Batch-size sweep for BENCHMARKS.md: the Cornell box at 256 spp with each --batch value,
 # alternating sizes within each round so that machine noise spreads over all of them.
-# usage: benches/batch_sweep.sh [threads] [rounds] [spp]
+# usage: [SIZES="1024 4096 …"] benches/batch_sweep.sh [threads] [rounds] [spp]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 threads=${1:-1}; rounds=${2:-3}; spp=${3:-256}
 cargo build --release --quiet
-sizes=(64 256 1024 4096 16384 65536 1048576)
+sizes=(${SIZES:-64 256 1024 4096 16384 65536 1048576})
 for round in $(seq "$rounds"); do
   for b in "${sizes[@]}"; do
     json=$(./target/release/wavepath render scenes/cornell-box/scene.toml --spp "$spp" --threads "$threads" \
