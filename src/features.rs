@@ -7,7 +7,7 @@ use serde::Serialize;
 use wavepath_stages::bsdf::kinds;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
-use wavepath_stages::world::World;
+use wavepath_stages::world::{ShadowTree, World};
 use wavepath_stages::{camera_bins, diffuse_shade, lambertian_bounce, lambertian_nee};
 
 // The camera-bins reasons below name the block size and the triangle limit.
@@ -56,6 +56,17 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
             "in the pixel blocks that see at most 16 triangles (camera bins); the others traverse it"
         };
         push("intersect: BVH traversal of camera rays", reason);
+    }
+    match &world.shadow_tree {
+        ShadowTree::Occluders(..) => push(
+            "occlude: triangles no shadow ray can meet",
+            "the whole scene and the camera lie on one side of them (a room's walls): shadow rays traverse a BVH of the others",
+        ),
+        ShadowTree::Nothing => push(
+            "occlude: shadow-ray traversal",
+            "every triangle has the whole scene and the camera on one side: nothing can block a shadow ray",
+        ),
+        ShadowTree::Whole(_) => {}
     }
     let lanes_nee = "shade: NEE of diffuse vertices in 8 lanes";
     let lanes_bounce = "shade: continuations of diffuse vertices in 8 lanes";

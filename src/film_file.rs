@@ -13,7 +13,8 @@
 //! One text attribute of the header, `wavepath`, records how the samples were made, a
 //! `key=value` line each: `scene_hash` (of the scene's files), `estimator`, `sampler`,
 //! `seed`, `bvh`, `camera_bins` (`off` under `--no-camera-bins`, see
-//! [`wavepath_stages::camera_bins`]),
+//! [`wavepath_stages::camera_bins`]), `shadow_occluders` (`off` under
+//! `--no-shadow-occluders`, see [`wavepath_stages::shadow_occluders`]),
 //! `version` (these must match for films to be added), the `sample_ranges`
 //! held (`0..4096`, or `0..8,16..24` after a merge with gaps), `spp`, `dropped`,
 //! `git_revision`, and `checksum`, a SHA-256 of the state, so that a corrupted file is
@@ -60,6 +61,7 @@ impl FilmIdentity {
         settings: &crate::pipeline::RenderSettings,
         bvh: wavepath_stages::world::BvhKind,
         camera_bins: bool,
+        shadow_occluders: bool,
     ) -> Self {
         Self {
             fields: vec![
@@ -71,6 +73,10 @@ impl FilmIdentity {
                 (
                     "camera_bins",
                     if camera_bins { "on" } else { "off" }.to_string(),
+                ),
+                (
+                    "shadow_occluders",
+                    if shadow_occluders { "on" } else { "off" }.to_string(),
                 ),
                 ("version", env!("CARGO_PKG_VERSION").to_string()),
             ],
@@ -277,7 +283,7 @@ impl FilmState {
             }
         }
         let count = u32s("count")?.clone();
-        let template = FilmIdentity::new("", &Default::default(), Default::default(), false);
+        let template = FilmIdentity::new("", &Default::default(), Default::default(), false, false);
         let identity = FilmIdentity {
             fields: template
                 .fields
@@ -516,7 +522,13 @@ mod tests {
     #[test]
     fn a_film_is_written_from_its_tiles_with_the_bytes_of_its_row_major_state() {
         let film = ragged_film();
-        let identity = FilmIdentity::new("scene", &Default::default(), Default::default(), false);
+        let identity = FilmIdentity::new(
+            "scene",
+            &Default::default(),
+            Default::default(),
+            false,
+            false,
+        );
         let ranges: Vec<Range<u32>> = std::iter::once(3..9).collect();
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("film.exr");

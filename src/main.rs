@@ -17,7 +17,7 @@ use wavepath::render::{Overrides, prepare};
 use wavepath::scene::hash::scene_hash;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
-use wavepath_stages::world::BvhKind;
+use wavepath_stages::world::{BvhKind, ShadowTree};
 
 /// wavepath: a CPU path tracer whose rays never recurse. Paths live in structure-of-arrays
 /// queues and flow through bulk stage kernels (generate → intersect → shade + NEE →
@@ -229,6 +229,13 @@ struct RenderArgs {
     /// statistics; not the same bits, as the two tests round differently at edges.
     #[arg(long)]
     no_camera_bins: bool,
+    /// Trace shadow rays against every triangle, instead of leaving out those with the whole
+    /// scene and the camera on one side (a room's walls: they never lie between two points of
+    /// the scene; bvh8, scenes without an environment light, up to 4096 triangles), for A/B.
+    /// Same image statistics; the bits may differ where the whole scene's test finds a
+    /// blocker at a shadow ray's very end, by rounding.
+    #[arg(long)]
+    no_shadow_occluders: bool,
     /// Random numbers: `independent` (hashed per dimension) or `sobol` (Owen-scrambled
     /// Sobol points, padded in pairs, for the camera and the first bounce of the first
     /// 65536 samples of each pixel; independent numbers elsewhere).
@@ -577,6 +584,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         }),
         specialize: Some(!args.no_specialize),
         camera_bins: Some(!args.no_camera_bins),
+        shadow_occluders: Some(!args.no_shadow_occluders),
         sampler: Some(sampler_kind(args.sampler)),
     };
     if overrides.batch_paths == Some(0) {
@@ -604,6 +612,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         // The flag, not whether the scene got bins: that follows from the scene and the
         // resolution, which are checked on their own.
         !args.no_camera_bins,
+        !args.no_shadow_occluders,
     );
     let plan = CheckpointPlan {
         path: args.checkpoint.clone(),
@@ -691,6 +700,11 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
                 "triangles_per_binned_block": counts.triangles as f64 / counts.binned as f64,
             })
         }),
+        "shadow_occluders_left_out": match &prepared.world.shadow_tree {
+            ShadowTree::Whole(_) => 0,
+            ShadowTree::Occluders(_, left_out) => *left_out,
+            ShadowTree::Nothing => prepared.world.triangles.len(),
+        },
         "paths": output.paths,
         "rays": output.profile.rays(),
         "paths_per_second": output.paths as f64 / output.seconds,

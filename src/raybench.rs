@@ -16,7 +16,6 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 use wavepath_stages::intersect::intersect;
-use wavepath_stages::occlude::occlude;
 use wavepath_stages::queue::{HitQueue, PathQueue, ShadowItem, ShadowQueue};
 use wavepath_stages::rng::{path_key, uniform};
 use wavepath_stages::world::{NO_HIT, World};
@@ -26,7 +25,7 @@ use wavepath_stages::world::{NO_HIT, World};
 pub enum Query {
     /// The closest hit (the intersect stage).
     Closest,
-    /// Any hit before `tfar` (the occlude stage).
+    /// Any hit before `tfar`: the occlude stage's traversal, of every triangle.
     Occluded,
 }
 
@@ -151,7 +150,6 @@ struct Queues {
     paths: PathQueue,
     hits: HitQueue,
     shadows: ShadowQueue,
-    radiance: Vec<Vec3>,
 }
 
 impl Queues {
@@ -160,7 +158,6 @@ impl Queues {
             paths: PathQueue::with_capacity(DEFAULT_BATCH_PATHS),
             hits: HitQueue::with_capacity(DEFAULT_BATCH_PATHS),
             shadows: ShadowQueue::with_capacity(DEFAULT_BATCH_PATHS),
-            radiance: vec![Vec3::ZERO; DEFAULT_BATCH_PATHS],
         }
     }
 }
@@ -211,7 +208,16 @@ fn trace_batch(
                     slot: j as u32,
                 });
             }
-            len - occlude(world, &q.shadows, &mut q.radiance)
+            // The whole scene, as Embree traces it: these are not all segments between
+            // points of the scene, which the occlude stage's shadow tree assumes.
+            let mut blocked = 0;
+            world.occluded_each(
+                &q.shadows.origin[..len],
+                &q.shadows.direction[..len],
+                &q.shadows.distance[..len],
+                |_, hit| blocked += usize::from(hit),
+            );
+            blocked
         }
     }
 }

@@ -8,7 +8,7 @@ use std::path::Path;
 use std::time::Instant;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
-use wavepath_stages::world::{BvhKind, World};
+use wavepath_stages::world::{BvhKind, ShadowTree, World};
 
 /// Settings the user gives on the command line, over the scene file's.
 #[derive(Clone, Copy, Debug, Default)]
@@ -43,6 +43,8 @@ pub struct Overrides {
     pub sampler: Option<SamplerKind>,
     /// Whether camera rays may use the world's camera bins (default: yes).
     pub camera_bins: Option<bool>,
+    /// Whether shadow rays may skip the triangles that cannot block one (default: yes).
+    pub shadow_occluders: Option<bool>,
 }
 
 /// A scene ready to render.
@@ -91,6 +93,9 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
         .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     if overrides.camera_bins == Some(false) {
         world.camera_bins = None;
+    }
+    if overrides.shadow_occluders == Some(false) {
+        world.shadow_tree = ShadowTree::Whole("--no-shadow-occluders");
     }
     let defaults = RenderSettings::default();
     let settings = RenderSettings {

@@ -83,7 +83,7 @@ fn the_variance_layer_is_an_unbiased_estimate_of_the_squared_error() {
     let (film, settings, exact) = furnace_film(4);
     let state = FilmState::of_film(
         &film,
-        FilmIdentity::new("furnace", &settings, BvhKind::Bvh8, false),
+        FilmIdentity::new("furnace", &settings, BvhKind::Bvh8, false, true),
         std::iter::once(0..8).collect(),
     );
     let (mean, variance) = (state.mean(), state.variance_of_mean());

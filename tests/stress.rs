@@ -324,12 +324,7 @@ fn cornell_box_is_invariant_to_scale_and_offset() {
 /// `tests/bad_input.rs`.)
 #[test]
 fn degenerate_geometry_gives_no_nan_and_no_crash() {
-    let prepared = prepare(
-        &scene_path("cornell-box/scene.toml"),
-        &Overrides::default(),
-        |_| {},
-    )
-    .expect("loads");
+    let prepared = common::cornell_box();
     let mut input = prepared.scene.input.clone();
     let first_new_material = input.materials.len() as u32;
     let material = |bsdf| Material {

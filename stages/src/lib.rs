@@ -53,6 +53,7 @@ pub mod prefetch;
 pub mod queue;
 pub mod rng;
 pub mod shade;
+pub mod shadow_occluders;
 pub mod sincos;
 pub mod sobol_pair;
 pub mod surface;

@@ -74,7 +74,7 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
             }
             if let Some(shadow) = vertex.shadow {
                 counts.shadow_rays += 1;
-                if !world.occluded(shadow.origin, shadow.direction, shadow.distance) {
+                if !world.shadow_blocked(shadow.origin, shadow.direction, shadow.distance) {
                     *gathered += shadow.contribution;
                     counts.unblocked += 1;
                 }

@@ -8,6 +8,7 @@ use crate::camera_bins::CameraBins;
 use crate::environment::Environment;
 use crate::lights::{LightTriangle, Lights, triangle_area};
 use crate::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
+use crate::shadow_occluders::{ShadowOccluders, shadow_occluders};
 use crate::texture::Texture;
 use crate::watertight::ShearedRay;
 use glam::{Vec2, Vec3, Vec3A};
@@ -102,6 +103,18 @@ pub enum Accel {
     Binary(Bvh2),
 }
 
+/// What the occlude stage traces shadow rays against.
+#[derive(Clone)]
+pub enum ShadowTree {
+    /// The world's BVH, every triangle; the reason no triangle is left out.
+    Whole(&'static str),
+    /// A BVH8 over the triangles that can block a shadow ray (the others have the whole
+    /// scene and the camera on one side), and how many were left out.
+    Occluders(Bvh8, usize),
+    /// No triangle can block a shadow ray (an empty room lit by its own walls).
+    Nothing,
+}
+
 /// Per-triangle shading data, in BVH order.
 #[derive(Clone, Copy, Debug)]
 pub struct Surface {
@@ -161,6 +174,9 @@ pub struct World {
     /// Each pixel block's candidate triangles for camera rays, with the BVH8 layout in
     /// scenes small enough ([`crate::camera_bins`]).
     pub camera_bins: Option<CameraBins>,
+    /// What shadow rays traverse: the BVH8 over the triangles that can block one, where
+    /// the scene has walls that cannot ([`crate::shadow_occluders`]).
+    pub shadow_tree: ShadowTree,
     /// Wall time of the BVH build.
     pub build_time: Duration,
     /// Whether the shade stage prefetches the triangles of hits it will shade next: only
@@ -258,6 +274,17 @@ impl World {
 
         let in_order = |i: &u32| &scene.triangles[*i as usize];
         let triangles: Vec<Triangle> = order.iter().map(|&i| tris[i as usize]).collect();
+        let shadow_tree = match kind {
+            BvhKind::Bvh8 => shadow_tree(
+                &triangles,
+                camera.origin(),
+                scene.environment.is_some(),
+                params,
+            ),
+            BvhKind::Cwbvh | BvhKind::Binary => {
+                ShadowTree::Whole("not with this BVH layout (bvh8 only)")
+            }
+        };
         let camera_bins = match kind {
             BvhKind::Bvh8 => CameraBins::new(&camera, &triangles),
             // The other layouts back their hits off the surface (TRAVERSAL_BACKOFF): bins
@@ -313,6 +340,7 @@ impl World {
             environment: scene.environment.clone(),
             environment_selection,
             camera_bins,
+            shadow_tree,
             build_time,
             prefetch_hits: tris.len() * (size_of::<Triangle>() + size_of::<Surface>())
                 > WORTH_ABOVE_BYTES,
@@ -450,6 +478,63 @@ impl World {
             }
         }
     }
+}
+
+impl World {
+    /// [`Self::occluded_each`] for shadow rays: segments between two points of the scene
+    /// (a shading point and a point on an emitting triangle, or the environment's rays, which
+    /// only scenes that trace [`ShadowTree::Whole`] have), against [`Self::shadow_tree`].
+    pub fn shadows_blocked_each(
+        &self,
+        origins: &[Vec3],
+        directions: &[Vec3],
+        distances: &[f32],
+        mut blocked: impl FnMut(usize, bool),
+    ) {
+        match &self.shadow_tree {
+            ShadowTree::Whole(_) => self.occluded_each(origins, directions, distances, blocked),
+            ShadowTree::Occluders(bvh, _) => {
+                bvh.occluded_each(origins, directions, distances, blocked)
+            }
+            ShadowTree::Nothing => {
+                let n = origins.len().min(directions.len()).min(distances.len());
+                (0..n).for_each(|i| blocked(i, false));
+            }
+        }
+    }
+
+    /// [`Self::occluded`] for one shadow ray, as [`Self::shadows_blocked_each`] traces it.
+    #[inline(always)]
+    pub fn shadow_blocked(&self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
+        match &self.shadow_tree {
+            ShadowTree::Whole(_) => self.occluded(origin, direction, distance),
+            ShadowTree::Occluders(bvh, _) => bvh.occluded(origin, direction, distance),
+            ShadowTree::Nothing => false,
+        }
+    }
+}
+
+/// The [`ShadowTree`] of `triangles` (in BVH order) seen from `camera`, built with
+/// `params` like the world's BVH8.
+fn shadow_tree(
+    triangles: &[Triangle],
+    camera: Vec3,
+    environment: bool,
+    params: BvhBuildParams,
+) -> ShadowTree {
+    let kept = match shadow_occluders(triangles, camera, environment) {
+        ShadowOccluders::All(reason) => return ShadowTree::Whole(reason),
+        ShadowOccluders::Some(kept) => kept,
+    };
+    if kept.is_empty() {
+        return ShadowTree::Nothing;
+    }
+    let subset: Vec<Triangle> = kept.iter().map(|&i| triangles[i as usize]).collect();
+    let padded: Vec<PaddedTriangle> = subset.iter().map(PaddedTriangle).collect();
+    let mut core = Duration::ZERO;
+    let binary = build_bvh2(&padded, params, &mut core);
+    let (bvh, _) = Bvh8::from_bvh2(&binary, &subset);
+    ShadowTree::Occluders(bvh, triangles.len() - kept.len())
 }
 
 /// A ray as obvhs's traversals take it (started `TRAVERSAL_BACKOFF` behind its origin),

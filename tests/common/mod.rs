@@ -15,6 +15,17 @@ pub fn scene_path(relative: &str) -> PathBuf {
         .join(relative)
 }
 
+/// The reference Cornell box (`scenes/cornell-box/scene.toml`), prepared as `wavepath
+/// render` prepares it with no options.
+pub fn cornell_box() -> wavepath::render::Prepared {
+    wavepath::render::prepare(
+        &scene_path("cornell-box/scene.toml"),
+        &wavepath::render::Overrides::default(),
+        |_| {},
+    )
+    .expect("the Cornell box loads")
+}
+
 /// The six faces of the cube [-1, 1]³ as twelve triangles wound so that their
 /// counter-clockwise normals point inwards, all with material 0.
 ///
