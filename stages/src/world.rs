@@ -270,21 +270,20 @@ impl World {
                 (Accel::Binary(bvh), order)
             }
         };
-        let build_time = start.elapsed();
-
-        let in_order = |i: &u32| &scene.triangles[*i as usize];
-        let triangles: Vec<Triangle> = order.iter().map(|&i| tris[i as usize]).collect();
+        // A BVH build too; in the input's order, as a shadow ray asks only whether it is
+        // blocked.
         let shadow_tree = match kind {
-            BvhKind::Bvh8 => shadow_tree(
-                &triangles,
-                camera.origin(),
-                scene.environment.is_some(),
-                params,
-            ),
+            BvhKind::Bvh8 => {
+                shadow_tree(&tris, camera.origin(), scene.environment.is_some(), params)
+            }
             BvhKind::Cwbvh | BvhKind::Binary => {
                 ShadowTree::Whole("not with this BVH layout (bvh8 only)")
             }
         };
+        let build_time = start.elapsed();
+
+        let in_order = |i: &u32| &scene.triangles[*i as usize];
+        let triangles: Vec<Triangle> = order.iter().map(|&i| tris[i as usize]).collect();
         let camera_bins = match kind {
             BvhKind::Bvh8 => CameraBins::new(&camera, &triangles),
             // The other layouts back their hits off the surface (TRAVERSAL_BACKOFF): bins
@@ -514,7 +513,7 @@ impl World {
     }
 }
 
-/// The [`ShadowTree`] of `triangles` (in BVH order) seen from `camera`, built with
+/// The [`ShadowTree`] of `triangles` seen from `camera`, built with
 /// `params` like the world's BVH8.
 fn shadow_tree(
     triangles: &[Triangle],
