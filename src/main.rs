@@ -17,7 +17,7 @@ use wavepath::render::{Overrides, prepare};
 use wavepath::scene::hash::scene_hash;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
-use wavepath_stages::world::{BvhKind, ShadowTree};
+use wavepath_stages::world::BvhKind;
 
 /// wavepath: a CPU path tracer whose rays never recurse. Paths live in structure-of-arrays
 /// queues and flow through bulk stage kernels (generate → intersect → shade + NEE →
@@ -700,11 +700,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
                 "triangles_per_binned_block": counts.triangles as f64 / counts.binned as f64,
             })
         }),
-        "shadow_occluders_left_out": match &prepared.world.shadow_tree {
-            ShadowTree::Whole(_) => 0,
-            ShadowTree::Occluders(_, left_out) => *left_out,
-            ShadowTree::Nothing => prepared.world.triangles.len(),
-        },
+        "shadow_occluders_left_out": prepared.world.shadow_occluders_left_out(),
         "paths": output.paths,
         "rays": output.profile.rays(),
         "paths_per_second": output.paths as f64 / output.seconds,

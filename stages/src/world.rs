@@ -502,6 +502,15 @@ impl World {
         }
     }
 
+    /// How many triangles shadow rays leave out ([`Self::shadow_tree`]).
+    pub fn shadow_occluders_left_out(&self) -> usize {
+        match &self.shadow_tree {
+            ShadowTree::Whole(_) => 0,
+            ShadowTree::Occluders(_, left_out) => *left_out,
+            ShadowTree::Nothing => self.triangles.len(),
+        }
+    }
+
     /// [`Self::occluded`] for one shadow ray, as [`Self::shadows_blocked_each`] traces it.
     #[inline(always)]
     pub fn shadow_blocked(&self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
