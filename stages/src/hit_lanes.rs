@@ -10,7 +10,7 @@
 
 use crate::lanes3::{Lanes3, PointLanes};
 use crate::queue::{HitQueue, PathQueue};
-use crate::surface::{SurfacePoint, gamma};
+use crate::surface::{EXTENT_ULPS, SurfacePoint, gamma};
 use crate::world::{NO_HIT, World};
 use glam::Vec3;
 use wide::f32x8;
@@ -71,6 +71,17 @@ pub fn hit_point(
         .is_nan()
         .select(f32x8::ZERO, clamp(b1, f32x8::ZERO, f32x8::ONE));
     let b2 = clamp(direction.dot(q) * inv_det, f32x8::ZERO, f32x8::ONE - b1);
+    // surface::edge_margin, lane by lane.
+    let (on_edge, _) = point_from_barycentric(v0, v1, v2, b1, b2);
+    let magnitude = on_edge.position.abs().max_element();
+    let margin = f32x8::splat(2.0 * EXTENT_ULPS * f32::EPSILON)
+        * magnitude.fast_min(on_edge.extent)
+        / on_edge.extent;
+    let margin = margin
+        .simd_gt(f32x8::ZERO)
+        .select(margin.fast_min(f32x8::splat(0.25)), f32x8::ZERO);
+    let b1 = clamp(b1, margin, f32x8::ONE - f32x8::splat(2.0) * margin);
+    let b2 = clamp(b2, margin, (f32x8::ONE - b1 - margin).fast_max(margin));
     point_from_barycentric(v0, v1, v2, b1, b2)
 }
 

@@ -64,7 +64,31 @@ pub fn hit_point(v: [Vec3; 3], origin: Vec3, direction: Vec3) -> SurfacePoint {
     let b1 = s.dot(p) * inv_det;
     let b1 = if b1.is_nan() { 0.0 } else { b1.clamp(0.0, 1.0) };
     let b2 = (direction.dot(q) * inv_det).clamp(0.0, 1.0 - b1);
+    let on_edge = point_from_barycentric(v, b1, b2);
+    let margin = edge_margin(on_edge.position.abs().max_element(), on_edge.extent);
+    let b1 = b1.clamp(margin, 1.0 - 2.0 * margin);
+    // 1 − 2·margin rounds, so 1 − b1 − margin can fall an ulp below the margin.
+    let b2 = b2.clamp(margin, (1.0 - b1 - margin).max(margin));
     point_from_barycentric(v, b1, b2)
+}
+
+/// How far inside its triangle's edges a hit point is kept, as a barycentric: 2 ×
+/// [`EXTENT_ULPS`] ulps of the smaller of the point's largest coordinate `magnitude` and the
+/// triangle's `extent`, over the extent (0 for a degenerate triangle).
+///
+/// A hit exactly on the edge where two walls meet lies on both walls' planes, and its
+/// origin, offset along its own wall's normal only ([`offset_origin`]), stayed on the
+/// other's: the next ray met that wall at t = 0 from behind, turned outwards and left a
+/// closed box (`tests/furnace.rs`: 1 of the 1.3·10⁶ rays of its `lecture` run, session 17).
+/// Kept twice the normal offset's margin from the edge (on a well-shaped triangle, whose
+/// altitudes are about its extent), the origin stays off a neighbour's plane for corners
+/// down to about 30°. The margin is of the same scale as that offset, not of the triangle's
+/// size: 2⁻¹⁴ of a plane 10⁴ across moved the points near its diagonal by 0.6 units, and a
+/// light one unit above it came out 14 % too bright (`tests/stress.rs`).
+#[inline(always)]
+pub fn edge_margin(magnitude: f32, extent: f32) -> f32 {
+    let margin = 2.0 * EXTENT_ULPS * f32::EPSILON * magnitude.min(extent) / extent;
+    if margin > 0.0 { margin.min(0.25) } else { 0.0 }
 }
 
 /// The point with barycentrics (1 − b1 − b2, b1, b2) on triangle `v`.
@@ -127,7 +151,7 @@ mod tests {
     fn a_ray_in_the_triangles_plane_gives_a_nan_point_not_a_panic() {
         let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
         let p = hit_point(v, Vec3::new(-1.0, 0.0, 0.0), Vec3::X);
-        assert_eq!(p.barycentric.y, 0.0);
+        assert!((0.0..1.0).contains(&p.barycentric.y));
         assert!(p.position.is_nan());
     }
 
