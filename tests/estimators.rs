@@ -42,17 +42,20 @@ fn glossy_cornell_box_mis_nee_only_and_bsdf_only_agree() {
 /// MIS, NEE-only and BSDF-only on veach-mis, where each single strategy is heavy-tailed
 /// somewhere (NEE on the sharp plates under the large lights, BSDF sampling on the rough
 /// plates under the small lights). A σ-based comparison is valid only once a block holds
-/// enough of the rare large samples that its sample variance stops understating the spread:
-/// at 1024 and 4096 spp these seeds' siblings give |z| up to 22 and 14, at 16384 spp the
-/// largest |z| over seeds 1–7 was 3.1 (VALIDATION.md, "veach-mis"). So the budget is 16384
-/// spp on a 48×32 film: 8×8-pixel blocks of 1 M samples each.
+/// enough of the rare large samples that its sample variance stops understating the spread.
+/// At 16384 spp the NEE-only block means of one block spread from 0.54 to 0.83 over eight
+/// seeds while each render's own standard error said 0.046, and |z| reached 4.1–6.3 for
+/// some seeds; with the two single strategies at 65536 spp the largest |z| over seed sets
+/// 1–4 was 3.1 (3 pairs × 24 blocks each), as normal deviates give (VALIDATION.md,
+/// "veach-mis"). MIS is not heavy-tailed there and keeps 16384 spp. 48×32 film, 8×8-pixel
+/// blocks.
 #[test]
 fn veach_mis_mis_nee_only_and_bsdf_only_agree() {
     let film_of =
-        |estimator, seed| render_scene("veach-mis/scene.toml", estimator, seed, 16384, (48, 32));
-    let mis = film_of(EstimatorKind::Mis, 1);
-    let nee = film_of(EstimatorKind::Cosine, 11);
-    let bsdf = film_of(EstimatorKind::Bsdf, 21);
+        |estimator, seed, spp| render_scene("veach-mis/scene.toml", estimator, seed, spp, (48, 32));
+    let mis = film_of(EstimatorKind::Mis, 1, 16384);
+    let nee = film_of(EstimatorKind::Cosine, 11, 65536);
+    let bsdf = film_of(EstimatorKind::Bsdf, 21, 65536);
     assert_blocks_agree(&mis, &nee, "veach-mis: mis vs cosine");
     assert_blocks_agree(&mis, &bsdf, "veach-mis: mis vs bsdf");
     assert_blocks_agree(&nee, &bsdf, "veach-mis: cosine vs bsdf");

@@ -9,7 +9,8 @@
 //! Stafford's "variant 13"), a bijection on 64-bit words with full avalanche, so distinct
 //! counters never share a key and neighbouring counters are decorrelated.
 //!
-//! Two samplers share that interface. `independent` hashes (key, dimension). `sobol` draws
+//! Two samplers share that interface. `independent` hashes (key, pair of dimensions) and
+//! gives each of the pair's two dimensions 24 bits of the hash ([`dim::pair`]). `sobol` draws
 //! the camera's and the first bounce's decisions ([`SOBOL_BOUNCES`]) that come in pairs
 //! (pixel jitter, point on the light, direction, …) as 2D points of an Owen-scrambled Sobol
 //! sequence (Burley, JCGT 2020: the `sobol_burley`
@@ -105,23 +106,55 @@ pub fn uniform(key: u64, dim: u32) -> f32 {
     independent(key, dim)
 }
 
-/// The independent sampler's number: a hash of (key, dimension).
+/// The independent sampler's number: its half of the hash of (key, its pair of dimensions).
 #[inline(always)]
 fn independent(key: u64, dim: u32) -> f32 {
-    let bits = mix64(key ^ (u64::from(dim) + 1).wrapping_mul(GOLDEN_GAMMA));
-    (bits >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+    let (pair, component) = dim::pair(dim);
+    let bits = independent_bits(key, pair);
+    if component == 0 {
+        high_half(bits)
+    } else {
+        low_half(bits)
+    }
 }
 
-/// Dimensions `dim` and `dim + 1`, a pair the Sobol sampler draws as one 2D point (see
-/// [`dim::sobol_pair`]) in one call: the same numbers as two [`uniform`] calls.
+/// The hash of (key, pair of dimensions) whose two 24-bit halves ([`high_half`],
+/// [`low_half`]) are the pair's two independent numbers. One hash per pair rather than per
+/// dimension: on AVX2 a 64-bit multiply is three 32-bit ones, and the hashes were some
+/// 14 % of the diffuse shade stage's samples (`perf`, BENCHMARKS.md, session 17). The
+/// finalizer's output passes BigCrush as a whole word, so two disjoint fields of it are as
+/// independent as two words (`tests`: 2D histogram and correlation of pairs).
+#[inline(always)]
+fn independent_bits(key: u64, pair: u32) -> u64 {
+    mix64(key ^ (u64::from(pair) + 1).wrapping_mul(GOLDEN_GAMMA))
+}
+
+/// The first number of a pair: the hash's top 24 bits, as a float in [0, 1).
+#[inline(always)]
+fn high_half(bits: u64) -> f32 {
+    (bits >> 40) as u32 as f32 * (1.0 / (1u32 << 24) as f32)
+}
+
+/// The second number of a pair: bits 16 to 39 of the hash, as a float in [0, 1).
+#[inline(always)]
+fn low_half(bits: u64) -> f32 {
+    ((bits >> 16) as u32 & 0x00FF_FFFF) as f32 * (1.0 / (1u32 << 24) as f32)
+}
+
+/// Dimensions `dim` and `dim + 1`, a pair ([`dim::pair`]: `dim` must be its first) that
+/// the Sobol sampler draws as one 2D point and the independent one from one hash, in one
+/// call: the same numbers as two [`uniform`] calls.
 #[inline(always)]
 pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
     if from_sequence(key, dim) {
-        let (pair, component) = dim::sobol_pair(dim);
-        debug_assert!(component == 0 && dim::sobol_pair(dim + 1) == (pair, 1));
+        let (pair, component) = dim::pair(dim);
+        debug_assert!(component == 0 && dim::pair(dim + 1) == (pair, 1));
         return sobol_pair(key as u32, sobol_scramble(key, pair)).map(below_one);
     }
-    [uniform(key, dim), uniform(key, dim + 1)]
+    let (pair, component) = dim::pair(dim);
+    debug_assert!(component == 0 && dim::pair(dim + 1) == (pair, 1));
+    let bits = independent_bits(key, pair);
+    [high_half(bits), low_half(bits)]
 }
 
 /// [`uniform2`] for eight paths at once (lane `i` of each array from `keys[i]`), the same
@@ -132,7 +165,15 @@ pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
 pub fn uniform2_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
     let sequence = keys.map(|key| from_sequence(key, dim));
     if sequence == [false; 8] {
-        return [dim, dim + 1].map(|dim| f32x8::from(keys.map(|key| independent(key, dim))));
+        let (pair, _) = dim::pair(dim);
+        let mut bits = [0u64; 8];
+        for (bits, &key) in bits.iter_mut().zip(keys) {
+            *bits = independent_bits(key, pair);
+        }
+        return [
+            f32x8::from(bits.map(high_half)),
+            f32x8::from(bits.map(low_half)),
+        ];
     }
     if sequence == [true; 8] {
         return sobol_lanes(keys, dim);
@@ -147,7 +188,7 @@ pub fn uniform2_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
 /// session 13); out of line and with that branch it is as fast as before.
 #[inline(never)]
 fn sobol_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
-    let (pair, _) = dim::sobol_pair(dim);
+    let (pair, _) = dim::pair(dim);
     let index = u32x8::from(keys.map(|key| key as u32));
     let seed = u32x8::from(keys.map(|key| sobol_scramble(key, pair)));
     let below_one = f32x8::splat(1.0 - f32::EPSILON / 2.0);
@@ -182,10 +223,10 @@ fn below_one(u: f32) -> f32 {
 }
 
 /// Dimension `dim` of a Sobol key: component `c` of the 2D point of pair `p`, where
-/// [`dim::sobol_pair`] groups the dimensions that are used together.
+/// [`dim::pair`] groups the dimensions that are used together.
 #[inline(always)]
 fn sobol(key: u64, dim: u32) -> f32 {
-    let (pair, component) = dim::sobol_pair(dim);
+    let (pair, component) = dim::pair(dim);
     below_one(sobol_pair(key as u32, sobol_scramble(key, pair))[component as usize])
 }
 
@@ -225,11 +266,12 @@ pub mod dim {
         CAMERA_DIMS + bounce * PER_BOUNCE + which
     }
 
-    /// The Sobol sampler's (pair, component) for dimension `dim`: the decisions that form
-    /// a 2D sample (pixel x/y, the point on the light, the direction) share a pair, so
-    /// they get the sequence's 2D stratification; the rest are paired among themselves.
+    /// The (pair, component) of dimension `dim`: the decisions that form a 2D sample
+    /// (pixel x/y, the point on the light, the direction) share a pair, so that the Sobol
+    /// sampler gives them the sequence's 2D stratification; the rest are paired among
+    /// themselves. The independent sampler draws each pair from one hash.
     #[inline(always)]
-    pub const fn sobol_pair(dim: u32) -> (u32, u32) {
+    pub const fn pair(dim: u32) -> (u32, u32) {
         if dim < CAMERA_DIMS {
             return (0, dim);
         }
@@ -350,12 +392,63 @@ mod tests {
         for which in [dim::LIGHT_U, dim::DIRECTION_U, dim::ROULETTE] {
             let d = dim::at_bounce(SOBOL_BOUNCES, which);
             assert_eq!(uniform(key, d), independent(key, d));
-            assert_eq!(
-                uniform2(key, d),
-                [independent(key, d), independent(key, d + 1)]
-            );
+            if dim::pair(d).1 == 0 {
+                assert_eq!(
+                    uniform2(key, d),
+                    [independent(key, d), independent(key, d + 1)]
+                );
+            }
             let before = dim::at_bounce(SOBOL_BOUNCES - 1, which);
             assert_ne!(uniform(key, before), independent(key, before));
+        }
+    }
+
+    /// The independent sampler's two halves of one hash: over 2^18 paths, the 16 × 16 cells
+    /// of each pair (at the camera, at a bounce's light point, its select/roulette pair)
+    /// are filled uniformly (χ² with 255 degrees of freedom below its mean + 4σ) and the two
+    /// numbers are uncorrelated (|r| < 4/√n, r's standard error without correlation).
+    #[test]
+    fn independent_pairs_are_uniform_and_uncorrelated_in_2d() {
+        let n = 1u32 << 18;
+        for (first, second) in [
+            (dim::PIXEL_X, dim::PIXEL_Y),
+            (
+                dim::at_bounce(0, dim::LIGHT_U),
+                dim::at_bounce(0, dim::LIGHT_V),
+            ),
+            (
+                dim::at_bounce(7, dim::LIGHT_SELECT),
+                dim::at_bounce(7, dim::ROULETTE),
+            ),
+        ] {
+            assert_eq!(dim::pair(first).0, dim::pair(second).0);
+            let mut cells = [0u32; 256];
+            let (mut su, mut sv, mut suu, mut svv, mut suv) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for i in 0..n {
+                let key = path_key(11, i % 4096, i / 4096);
+                let (u, v) = (uniform(key, first), uniform(key, second));
+                cells[(u * 16.0) as usize * 16 + (v * 16.0) as usize] += 1;
+                let (u, v) = (f64::from(u), f64::from(v));
+                (su, sv, suu, svv, suv) = (su + u, sv + v, suu + u * u, svv + v * v, suv + u * v);
+            }
+            let expected = f64::from(n) / 256.0;
+            let chi_square: f64 = cells
+                .iter()
+                .map(|&c| (f64::from(c) - expected).powi(2) / expected)
+                .sum();
+            let dof = 255.0f64;
+            assert!(
+                chi_square < dof + 4.0 * (2.0 * dof).sqrt(),
+                "dimension {first}: chi-square {chi_square}"
+            );
+            let n = f64::from(n);
+            let covariance = suv / n - (su / n) * (sv / n);
+            let r =
+                covariance / ((suu / n - (su / n).powi(2)) * (svv / n - (sv / n).powi(2))).sqrt();
+            assert!(
+                r.abs() < 4.0 / n.sqrt(),
+                "dimension {first}: correlation {r}"
+            );
         }
     }
 
