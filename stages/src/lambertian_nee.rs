@@ -250,15 +250,26 @@ impl NeeLanes {
         let patches = lights.patches();
         let chosen: [&LightPatch; LANES] =
             std::array::from_fn(|lane| &patches[self.light[lane] as usize]);
-        let light_lanes =
-            |field: fn(&LightPatch) -> Vec3| Lanes3::from_fn(|lane| field(chosen[lane]));
+        // With one patch (the Cornell box's light) every lane chose it: its fields are
+        // broadcast rather than gathered lane by lane, some 150 instructions per group.
+        let only = match patches {
+            [only] => Some(only),
+            _ => None,
+        };
+        let light_lanes = |field: fn(&LightPatch) -> Vec3| match only {
+            Some(patch) => Lanes3::splat(field(patch)),
+            None => Lanes3::from_fn(|lane| field(chosen[lane])),
+        };
         let v0 = light_lanes(|t| t.vertices[0]);
         let v1 = light_lanes(|t| t.vertices[1]);
         let v2 = light_lanes(|t| t.vertices[2]);
         let light_normal = light_lanes(|t| t.normal);
         let emission = light_lanes(|t| t.emission);
-        let parallelogram =
-            f32x8::from(chosen.map(|t| f32::from(u8::from(t.parallelogram)))).simd_gt(f32x8::ZERO);
+        let parallelogram = match only {
+            Some(patch) => f32x8::splat(f32::from(u8::from(patch.parallelogram))),
+            None => f32x8::from(chosen.map(|t| f32::from(u8::from(t.parallelogram)))),
+        }
+        .simd_gt(f32x8::ZERO);
 
         // Lights::sample: LightPatch::barycentric, point_from_barycentric, area_pdf.
         let [u, v] = self.u_point;
