@@ -10,7 +10,7 @@
 
 use crate::lanes3::{Lanes3, PointLanes};
 use crate::queue::{HitQueue, PathQueue};
-use crate::surface::{EXTENT_ULPS, SurfacePoint, gamma};
+use crate::surface::{EXTENT_ULPS, NEAR_EDGE, SurfacePoint, gamma};
 use crate::world::{NO_HIT, World};
 use glam::Vec3;
 use wide::f32x8;
@@ -71,7 +71,12 @@ pub fn hit_point(
         .is_nan()
         .select(f32x8::ZERO, clamp(b1, f32x8::ZERO, f32x8::ONE));
     let b2 = clamp(direction.dot(q) * inv_det, f32x8::ZERO, f32x8::ONE - b1);
-    // surface::edge_margin, lane by lane.
+    // surface::edge_margin, lane by lane, where any lane is near an edge.
+    let near = f32x8::splat(NEAR_EDGE);
+    let far = b1.simd_ge(near) & b2.simd_ge(near) & (f32x8::ONE - b1 - b2).simd_ge(near);
+    if far.to_bitmask() == 0xFF {
+        return point_from_barycentric(v0, v1, v2, b1, b2);
+    }
     let (on_edge, _) = point_from_barycentric(v0, v1, v2, b1, b2);
     let magnitude = on_edge.position.abs().max_element();
     let margin = f32x8::splat(2.0 * EXTENT_ULPS * f32::EPSILON)
@@ -225,7 +230,13 @@ mod tests {
                 let want = surface::hit_point(v[lane], origin[lane], direction[lane]);
                 assert!(same3(point.position.lane(lane), want.position));
                 assert!(same3(point.error.lane(lane), want.error));
-                assert!(same3(barycentric.lane(lane), want.barycentric));
+                assert!(
+                    same3(barycentric.lane(lane), want.barycentric),
+                    "lane {lane}: {} vs {} ({:?})",
+                    barycentric.lane(lane),
+                    want.barycentric,
+                    v[lane]
+                );
                 assert!(same(point.extent.to_array()[lane], want.extent));
             }
         }

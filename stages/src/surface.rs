@@ -64,13 +64,25 @@ pub fn hit_point(v: [Vec3; 3], origin: Vec3, direction: Vec3) -> SurfacePoint {
     let b1 = s.dot(p) * inv_det;
     let b1 = if b1.is_nan() { 0.0 } else { b1.clamp(0.0, 1.0) };
     let b2 = (direction.dot(q) * inv_det).clamp(0.0, 1.0 - b1);
-    let on_edge = point_from_barycentric(v, b1, b2);
-    let margin = edge_margin(on_edge.position.abs().max_element(), on_edge.extent);
-    let b1 = b1.clamp(margin, 1.0 - 2.0 * margin);
-    // 1 − 2·margin rounds, so 1 − b1 − margin can fall an ulp below the margin.
-    let b2 = b2.clamp(margin, (1.0 - b1 - margin).max(margin));
+    // Written so that a NaN b2 counts as near: the lanes clamp such a point's b1 too.
+    let far_from_edges = b1 >= NEAR_EDGE && b2 >= NEAR_EDGE && 1.0 - b1 - b2 >= NEAR_EDGE;
+    if !far_from_edges {
+        let on_edge = point_from_barycentric(v, b1, b2);
+        let margin = edge_margin(on_edge.position.abs().max_element(), on_edge.extent);
+        let b1 = b1.clamp(margin, 1.0 - 2.0 * margin);
+        // 1 − 2·margin rounds, so 1 − b1 − margin can fall an ulp below the margin.
+        let b2 = b2.clamp(margin, (1.0 - b1 - margin).max(margin));
+        return point_from_barycentric(v, b1, b2);
+    }
     point_from_barycentric(v, b1, b2)
 }
+
+/// Twice the largest [`edge_margin`]: a point whose barycentrics are all at least this far
+/// from 0 is left where it is, so only hits this close to an edge pay for the margin (it
+/// made the per-path loop 7 % slower when every hit paid, session 17). Clamping such a
+/// point to the margin changes none of its bits, so the lanes, which clamp a whole group
+/// if any of its points is near an edge, give the same points.
+pub const NEAR_EDGE: f32 = 4.0 * EXTENT_ULPS * f32::EPSILON;
 
 /// How far inside its triangle's edges a hit point is kept, as a barycentric: 2 ×
 /// [`EXTENT_ULPS`] ulps of the smaller of the point's largest coordinate `magnitude` and the
