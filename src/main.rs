@@ -236,9 +236,9 @@ struct RenderArgs {
     /// blocker at a shadow ray's very end, by rounding.
     #[arg(long)]
     no_shadow_occluders: bool,
-    /// Random numbers: `independent` (hashed per dimension) or `sobol` (Owen-scrambled
-    /// Sobol points, padded in pairs, for the camera and the first bounce of the first
-    /// 65536 samples of each pixel; independent numbers elsewhere).
+    /// Random numbers: `independent` (one hash per pair of dimensions) or `sobol`
+    /// (Owen-scrambled Sobol points, padded in pairs, for the camera and the first bounce of
+    /// the first 65536 samples of each pixel; independent numbers elsewhere).
     #[arg(long, value_enum, default_value_t = SamplerArg::Independent)]
     sampler: SamplerArg,
     /// Print the per-stage profile table after the render (on stderr), with what the scene's
