@@ -110,35 +110,25 @@ pub fn uniform(key: u64, dim: u32) -> f32 {
 #[inline(always)]
 fn independent(key: u64, dim: u32) -> f32 {
     let (pair, component) = dim::pair(dim);
-    let bits = independent_bits(key, pair);
-    if component == 0 {
-        high_half(bits)
-    } else {
-        low_half(bits)
-    }
+    half(independent_bits(key, pair), component)
 }
 
-/// The hash of (key, pair of dimensions) whose two 24-bit halves ([`high_half`],
-/// [`low_half`]) are the pair's two independent numbers. One hash per pair rather than per
-/// dimension: on AVX2 a 64-bit multiply is three 32-bit ones, and the hashes were some
-/// 14 % of the diffuse shade stage's samples (`perf`, BENCHMARKS.md, session 17). The
-/// finalizer's output passes BigCrush as a whole word, so two disjoint fields of it are as
-/// independent as two words (`tests`: 2D histogram and correlation of pairs).
+/// The hash of (key, pair of dimensions) whose two 24-bit halves ([`half`]) are the pair's
+/// two independent numbers. One hash per pair rather than per dimension: on AVX2 a 64-bit
+/// multiply is three 32-bit ones, and the hashes were some 14 % of the diffuse shade
+/// stage's samples (`perf`, BENCHMARKS.md, session 17). The finalizer's output passes
+/// BigCrush as a whole word, so two disjoint fields of it are as independent as two words
+/// (`tests`: 2D histogram and correlation of pairs).
 #[inline(always)]
 fn independent_bits(key: u64, pair: u32) -> u64 {
     mix64(key ^ (u64::from(pair) + 1).wrapping_mul(GOLDEN_GAMMA))
 }
 
-/// The first number of a pair: the hash's top 24 bits, as a float in [0, 1).
+/// Number `component` (0 or 1) of a pair's hash `bits`, as a float in [0, 1): the top 24
+/// bits for the first, bits 16 to 39 for the second.
 #[inline(always)]
-fn high_half(bits: u64) -> f32 {
-    (bits >> 40) as u32 as f32 * (1.0 / (1u32 << 24) as f32)
-}
-
-/// The second number of a pair: bits 16 to 39 of the hash, as a float in [0, 1).
-#[inline(always)]
-fn low_half(bits: u64) -> f32 {
-    ((bits >> 16) as u32 & 0x00FF_FFFF) as f32 * (1.0 / (1u32 << 24) as f32)
+fn half(bits: u64, component: u32) -> f32 {
+    ((bits >> (40 - 24 * component)) as u32 & 0x00FF_FFFF) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
 /// Dimensions `dim` and `dim + 1`, a pair ([`dim::pair`]: `dim` must be its first) that
@@ -154,7 +144,7 @@ pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
     let (pair, component) = dim::pair(dim);
     debug_assert!(component == 0 && dim::pair(dim + 1) == (pair, 1));
     let bits = independent_bits(key, pair);
-    [high_half(bits), low_half(bits)]
+    [half(bits, 0), half(bits, 1)]
 }
 
 /// [`uniform2`] for eight paths at once (lane `i` of each array from `keys[i]`), the same
@@ -171,8 +161,8 @@ pub fn uniform2_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
             *bits = independent_bits(key, pair);
         }
         return [
-            f32x8::from(bits.map(high_half)),
-            f32x8::from(bits.map(low_half)),
+            f32x8::from(bits.map(|bits| half(bits, 0))),
+            f32x8::from(bits.map(|bits| half(bits, 1))),
         ];
     }
     if sequence == [true; 8] {
