@@ -14,6 +14,7 @@ pub mod film;
 pub mod film_channels;
 pub mod film_file;
 pub mod image;
+pub mod memory;
 pub mod merge;
 pub mod pipeline;
 pub mod pixel_sums;

@@ -1,12 +1,14 @@
 //! From a scene path and the user's overrides to a built world and render settings: the
 //! part of `wavepath render` that tests and benchmarks share with the CLI.
 
+use crate::memory::available_memory_bytes;
 use crate::pipeline::{PipelineKind, RenderSettings};
 use crate::scene::{self, Scene};
 use anyhow::{Context, Result, anyhow, bail};
 use std::path::Path;
 use std::time::Instant;
 use wavepath_stages::estimator::EstimatorKind;
+use wavepath_stages::film::FilmTile;
 use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::world::{BvhKind, ShadowTree, World};
 
@@ -59,6 +61,36 @@ pub struct Prepared {
     pub load_seconds: f64,
 }
 
+/// Bytes per pixel a render holds at its peak besides the film's sums: the preview image
+/// and the EXR encoder's buffers. Measured: peak RSS 185 bytes per pixel at 3840×2160 and
+/// 205 at 1920×1080 (`/usr/bin/time -v`, 1 spp, 2026-12-18), of which 148 are the sums.
+const OUTPUT_BYTES_PER_PIXEL: u64 = 40;
+
+/// Refuses a resolution whose film could not be allocated: more pixels than a `u32` counts
+/// (the stages index pixels with one), or more memory than the machine has available.
+fn film_fits(width: u32, height: u32) -> Result<()> {
+    let pixels = u64::from(width) * u64::from(height);
+    if pixels > u64::from(u32::MAX) {
+        bail!(
+            "{width}x{height} is {pixels} pixels; at most {} fit one image",
+            u32::MAX
+        );
+    }
+    let per_pixel = FilmTile::BYTES_PER_PIXEL as u64 + OUTPUT_BYTES_PER_PIXEL;
+    if let Some(available) = available_memory_bytes()
+        && pixels * per_pixel > available
+    {
+        let gib = |b: u64| b as f64 / f64::from(1u32 << 30);
+        bail!(
+            "a {width}x{height} render needs about {:.1} GiB ({per_pixel} bytes per pixel), \
+             more than the {:.1} GiB of memory available",
+            gib(pixels * per_pixel),
+            gib(available)
+        );
+    }
+    Ok(())
+}
+
 /// Loads `path`, applies `overrides`, builds the world. `warn` hears each non-fatal problem
 /// as soon as loading finds it, so a warning is not lost when a later step fails.
 pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -> Result<Prepared> {
@@ -83,6 +115,7 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     if spp == 0 {
         bail!("spp must be positive");
     }
+    film_fits(width, height)?;
     if overrides.branching.is_some() && overrides.estimator != Some(EstimatorKind::Branching) {
         bail!("--branching N applies to --estimator branching only");
     }

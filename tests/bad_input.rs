@@ -203,6 +203,24 @@ fn zero_or_negative_resolution_and_spp() {
     }
 }
 
+/// A resolution whose film could not be allocated is an error before anything is built,
+/// not an aborted allocation: more pixels than a u32 counts, or (at 2^31 pixels, about
+/// 400 GiB) more memory than a test machine has.
+#[test]
+fn resolutions_too_large_for_memory_are_refused() {
+    let case = Case::new(&[]);
+    let too_many = ["--width", "100000", "--height", "100000"];
+    assert_clean_error(
+        &case.render("scene.toml", &too_many),
+        &["100000x100000", "pixels"],
+    );
+    let too_big = ["--width", "65536", "--height", "32768"];
+    assert_clean_error(
+        &case.render("scene.toml", &too_big),
+        &["65536x32768", "GiB", "memory"],
+    );
+}
+
 #[test]
 fn malformed_toml() {
     let case = Case::new(&[("scene.toml", Some("[camera\norigin = [0, 0"))]);

@@ -67,6 +67,11 @@ pub struct OddSums {
 }
 
 impl FilmTile {
+    /// Bytes of sums a tile keeps per pixel (without the odd half's): what a film of
+    /// `width × height` needs at least, to refuse one that cannot fit before it is made.
+    pub const BYTES_PER_PIXEL: usize =
+        size_of::<[ExactSum; 3]>() + size_of::<[f64; 3]>() + size_of::<u32>();
+
     /// An empty tile; `halves` also keeps the odd samples' sums apart.
     pub fn new(tile: Tile, halves: bool) -> Self {
         let n = tile.pixels();
