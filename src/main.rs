@@ -86,7 +86,7 @@ struct RaysArgs {
     #[arg(long, default_value_t = 5)]
     reps: usize,
     /// Thread counts to measure, as N,M,...
-    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    #[arg(long, value_delimiter = ',', default_value = "1,2", value_parser = parse_threads)]
     threads: Vec<usize>,
     /// Seed of the ray sets.
     #[arg(long, default_value_t = 1)]
@@ -177,8 +177,8 @@ struct RenderArgs {
     /// Seed of the random numbers; the image bits depend only on scene, spp and seed.
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads [default: all cores]. Does not change the image.
-    #[arg(long)]
+    /// Worker threads [default: all cores], 1 to 1024. Does not change the image.
+    #[arg(long, value_parser = parse_threads)]
     threads: Option<usize>,
     /// Output EXR; the PNG preview is written beside it [default: named after the
     /// scene's folder for a scene.toml, else after the file, in the current directory].
@@ -325,8 +325,8 @@ struct ConvergeArgs {
     /// Seed of the random numbers.
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads [default: all cores].
-    #[arg(long)]
+    /// Worker threads [default: all cores], 1 to 1024.
+    #[arg(long, value_parser = parse_threads)]
     threads: Option<usize>,
     /// Image width in pixels [default: the scene file's].
     #[arg(long)]
@@ -357,6 +357,20 @@ enum EstimatorArg {
     Whitted,
     Direct,
     Branching,
+}
+
+/// Most worker threads a command starts: far more than any machine's cores, and few
+/// enough to start (100 000 aborted the process while spawning them).
+const MAX_THREADS: usize = 1024;
+
+/// A thread count, 1 to [`MAX_THREADS`], for `--threads`.
+fn parse_threads(text: &str) -> Result<usize, String> {
+    let n: usize = text.parse().map_err(|e| format!("{e}"))?;
+    if (1..=MAX_THREADS).contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("must be 1 to {MAX_THREADS}"))
+    }
 }
 
 /// `A..B`, for `render --sample-range`.
@@ -455,9 +469,6 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
         (None, Some(n)) if n > 0 => Budget::MaxSpp(n),
         _ => bail!("give --seconds S (positive) or --max-spp N (positive)"),
     };
-    if args.threads == Some(0) {
-        bail!("--threads must be positive");
-    }
     if args.branching.is_some()
         && !args
             .estimator
@@ -589,9 +600,6 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
     };
     if overrides.batch_paths == Some(0) {
         bail!("--batch must be positive");
-    }
-    if overrides.threads == Some(0) {
-        bail!("--threads must be positive");
     }
     if !(args.checkpoint_every.is_finite() && args.checkpoint_every >= 0.0) {
         bail!("--checkpoint-every must be a non-negative number of seconds");
@@ -856,8 +864,8 @@ fn write_mesh(
 }
 
 fn rays_command(args: RaysArgs) -> Result<()> {
-    if args.reps == 0 || args.threads.contains(&0) {
-        bail!("--reps and --threads must be positive");
+    if args.reps == 0 {
+        bail!("--reps must be positive");
     }
     let overrides = Overrides {
         bvh: Some(bvh_kind(args.bvh)),

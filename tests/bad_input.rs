@@ -190,7 +190,12 @@ fn zero_or_negative_resolution_and_spp() {
             stderr(&o)
         );
     }
-    for flag in [["--threads", "0"], ["--max-depth", "0"], ["--batch", "0"]] {
+    for flag in [
+        ["--threads", "0"],
+        ["--threads", "100000"],
+        ["--max-depth", "0"],
+        ["--batch", "0"],
+    ] {
         assert_clean_error(&case.render("scene.toml", &flag), &[&flag[0][2..]]);
     }
     for flag in [["--spp", "-1"], ["--width", "-5"]] {
