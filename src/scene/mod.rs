@@ -191,7 +191,7 @@ fn load_meshes(
     }
     if degenerate > 0 {
         warnings.push(format!(
-            "skipped {degenerate} degenerate (zero-area) triangle(s)"
+            "skipped {degenerate} degenerate triangle(s) (area zero, or too large for f32)"
         ));
     }
     if input.triangles.is_empty() {
