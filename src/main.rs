@@ -359,6 +359,36 @@ enum EstimatorArg {
     Branching,
 }
 
+/// Refuses a reference of another size than the camera's image, before the render starts
+/// rather than after it has run.
+fn fits_reference(reference: &Image, camera: &wavepath_stages::camera::Camera) -> Result<()> {
+    let (w, h) = (camera.width(), camera.height());
+    if (reference.width, reference.height) != (w, h) {
+        bail!(
+            "the reference is {}x{} but the render is {w}x{h}",
+            reference.width,
+            reference.height
+        );
+    }
+    Ok(())
+}
+
+/// Refuses an output path that does not end in `.exr`: the file is an EXR whatever its
+/// name, and its PNG preview is written beside it with the extension replaced, so
+/// `--out image.png` would have the preview overwrite the EXR.
+fn exr_path(path: &Path, flag: &str) -> Result<()> {
+    let exr = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    if !exr {
+        bail!(
+            "{flag} {} must end in .exr (an OpenEXR file)",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 /// Most worker threads a command starts: far more than any machine's cores, and few
 /// enough to start (100 000 aborted the process while spawning them).
 const MAX_THREADS: usize = 1024;
@@ -487,17 +517,7 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
     };
     let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
     if let Some(reference) = &reference {
-        let (w, h) = (
-            prepared.world.camera.width(),
-            prepared.world.camera.height(),
-        );
-        if (reference.width, reference.height) != (w, h) {
-            bail!(
-                "the reference is {}x{} but the render is {w}x{h}",
-                reference.width,
-                reference.height
-            );
-        }
+        fits_reference(reference, &prepared.world.camera)?;
     }
     println!("{CSV_HEADER}");
     let mut rows = Vec::new();
@@ -609,10 +629,17 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from(format!("{}.exr", prepared.scene.name)));
+    exr_path(&out, "--out")?;
+    if let Some(checkpoint) = &args.checkpoint {
+        exr_path(checkpoint, "--checkpoint")?;
+    }
     if args.checkpoint.as_deref() == Some(out.as_path()) {
         bail!("--checkpoint and --out must be different files");
     }
     let reference = args.reference.as_deref().map(Image::read_exr).transpose()?;
+    if let Some(reference) = &reference {
+        fits_reference(reference, &prepared.world.camera)?;
+    }
     let identity = FilmIdentity::new(
         &scene_hash(&prepared.scene.sources)?,
         &prepared.settings,
@@ -785,6 +812,7 @@ fn stop_on_signals() -> Result<Arc<AtomicBool>> {
 }
 
 fn merge_command(args: MergeArgs) -> Result<()> {
+    exr_path(&args.out, "--out")?;
     let parts: Vec<(PathBuf, FilmState)> = args
         .parts
         .iter()

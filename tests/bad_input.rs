@@ -226,6 +226,37 @@ fn resolutions_too_large_for_memory_are_refused() {
     );
 }
 
+/// Outputs are EXR files: a name without `.exr` is refused rather than written (with
+/// `--out image.png` the preview, named by swapping the extension, overwrote the EXR).
+#[test]
+fn outputs_must_be_exr_files() {
+    let case = Case::new(&[]);
+    for out in ["image.png", "image", "image.txt"] {
+        let o = case.render("scene.toml", &["--out", out]);
+        assert_clean_error(&o, &["--out", out, ".exr"]);
+        assert!(!case.path(out).exists(), "{out} was written");
+    }
+    let o = case.render("scene.toml", &["--out", "a.EXR", "--checkpoint", "a.ckpt"]);
+    assert_clean_error(&o, &["--checkpoint", "a.ckpt", ".exr"]);
+}
+
+/// A reference of another size is refused before the render, not after it.
+#[test]
+fn a_reference_of_another_size_is_refused_before_rendering() {
+    let case = Case::new(&[]);
+    let o = case.render(
+        "scene.toml",
+        &["--out", "small.exr", "--width", "2", "--height", "2"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = case.render(
+        "scene.toml",
+        &["--out", "full.exr", "--reference", "small.exr"],
+    );
+    assert_clean_error(&o, &["reference is 2x2", "4x4"]);
+    assert!(!case.path("full.exr").exists(), "the render ran");
+}
+
 #[test]
 fn malformed_toml() {
     let case = Case::new(&[("scene.toml", Some("[camera\norigin = [0, 0"))]);
