@@ -55,6 +55,21 @@ pub fn write_atomically_by(path: &Path, write: impl FnOnce(&mut File) -> Result<
     result
 }
 
+/// Checks before a long computation that its output `path` can be written later: creates
+/// and removes a file in its folder (the temporary file [`write_atomically_by`] would use).
+/// A missing or read-only folder then costs nothing instead of the whole render.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let temporary = temporary_path(path);
+    File::create(&temporary).with_context(|| {
+        format!(
+            "cannot write {}: no file can be created in its folder",
+            path.display()
+        )
+    })?;
+    let _ = std::fs::remove_file(&temporary);
+    Ok(())
+}
+
 /// `FILE.tmp-PID` beside `path`: in the same folder (a rename does not cross file systems)
 /// and per process (two renders given the same path do not share a temporary file).
 fn temporary_path(path: &Path) -> PathBuf {

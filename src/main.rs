@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use wavepath::atomic_file::check_writable;
 use wavepath::checkpoint::{CheckpointPlan, render_checkpointed};
 use wavepath::compare::{compare, compare_where, is_lit_non_emitter};
 use wavepath::converge::{Budget, CSV_HEADER, converge};
@@ -499,6 +500,9 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
         (None, Some(n)) if n > 0 => Budget::MaxSpp(n),
         _ => bail!("give --seconds S (positive) or --max-spp N (positive)"),
     };
+    for path in args.csv.iter().chain(&args.plot) {
+        check_writable(path)?;
+    }
     if args.branching.is_some()
         && !args
             .estimator
@@ -632,6 +636,12 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
     exr_path(&out, "--out")?;
     if let Some(checkpoint) = &args.checkpoint {
         exr_path(checkpoint, "--checkpoint")?;
+    }
+    for path in std::iter::once(&out)
+        .chain(&args.stats)
+        .chain(&args.checkpoint)
+    {
+        check_writable(path)?;
     }
     if args.checkpoint.as_deref() == Some(out.as_path()) {
         bail!("--checkpoint and --out must be different files");
@@ -813,6 +823,7 @@ fn stop_on_signals() -> Result<Arc<AtomicBool>> {
 
 fn merge_command(args: MergeArgs) -> Result<()> {
     exr_path(&args.out, "--out")?;
+    check_writable(&args.out)?;
     let parts: Vec<(PathBuf, FilmState)> = args
         .parts
         .iter()
@@ -952,6 +963,7 @@ fn rays_command(args: RaysArgs) -> Result<()> {
 
 /// `wavepath plot`: a convergence CSV to its PNG.
 fn plot_command(args: PlotArgs) -> Result<()> {
+    check_writable(&args.out)?;
     let text = std::fs::read_to_string(&args.csv)
         .with_context(|| format!("reading {}", args.csv.display()))?;
     let rows = wavepath::converge::parse_csv(&text)

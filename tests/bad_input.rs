@@ -240,6 +240,46 @@ fn outputs_must_be_exr_files() {
     assert_clean_error(&o, &["--checkpoint", "a.ckpt", ".exr"]);
 }
 
+/// An output in a folder that does not exist is an error before the render, not after it
+/// (where it used to cost the render): `--out`, `--stats`, `--checkpoint`, and converge's
+/// `--csv` and `--plot`.
+#[test]
+fn outputs_in_missing_folders_are_refused_before_rendering() {
+    let case = Case::new(&[]);
+    let missing = case.path("no-such-folder");
+    let in_missing = |name: &str| missing.join(name).to_str().expect("utf-8").to_string();
+    for flags in [
+        vec!["--out".to_string(), in_missing("a.exr")],
+        vec![
+            "--out".into(),
+            "a.exr".into(),
+            "--stats".into(),
+            in_missing("s.json"),
+        ],
+        vec![
+            "--out".into(),
+            "a.exr".into(),
+            "--checkpoint".into(),
+            in_missing("c.exr"),
+        ],
+    ] {
+        let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+        let o = case.render("scene.toml", &flags);
+        assert_clean_error(&o, &["no-such-folder", "cannot write"]);
+        assert!(!case.path("a.exr").exists(), "{flags:?}: the render ran");
+    }
+    for flag in ["--csv", "--plot"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_wavepath"))
+            .args(["converge", "scene.toml", "--max-spp", "2", flag])
+            .arg(in_missing("x"))
+            .current_dir(case.dir.path())
+            .output()
+            .expect("the binary runs");
+        assert_clean_error(&o, &["no-such-folder", "cannot write"]);
+        assert!(o.stdout.is_empty(), "{flag}: the convergence ran");
+    }
+}
+
 /// A reference of another size is refused before the render, not after it.
 #[test]
 fn a_reference_of_another_size_is_refused_before_rendering() {
