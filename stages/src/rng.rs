@@ -153,23 +153,41 @@ pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
 /// in SIMD lanes; otherwise lane by lane.
 #[inline(always)]
 pub fn uniform2_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
-    let sequence = keys.map(|key| from_sequence(key, dim));
-    if sequence == [false; 8] {
+    // Loops, not `[T; 8]::map`: the maps' closures were sometimes left out of line, as
+    // calls in the shade stage's lanes, depending on what else the crate held (a 6 % slower
+    // shade stage after an unrelated change, BENCHMARKS.md "Session 18").
+    let mut from_sequence_lanes = 0u32;
+    for (lane, &key) in keys.iter().enumerate() {
+        from_sequence_lanes |= u32::from(from_sequence(key, dim)) << lane;
+    }
+    if from_sequence_lanes == 0 {
         let (pair, _) = dim::pair(dim);
         let mut bits = [0u64; 8];
         for (bits, &key) in bits.iter_mut().zip(keys) {
             *bits = independent_bits(key, pair);
         }
-        return [
-            f32x8::from(bits.map(|bits| half(bits, 0))),
-            f32x8::from(bits.map(|bits| half(bits, 1))),
-        ];
+        // The halves in a loop of their own, which the compiler vectorises.
+        let (mut first, mut second) = ([0.0f32; 8], [0.0f32; 8]);
+        for lane in 0..8 {
+            (first[lane], second[lane]) = (half(bits[lane], 0), half(bits[lane], 1));
+        }
+        return [f32x8::from(first), f32x8::from(second)];
     }
-    if sequence == [true; 8] {
+    if from_sequence_lanes == 0xff {
         return sobol_lanes(keys, dim);
     }
-    let pairs = keys.map(|key| uniform2(key, dim));
-    [0, 1].map(|c| f32x8::from(pairs.map(|pair| pair[c])))
+    mixed_lanes(keys, dim)
+}
+
+/// [`uniform2_lanes`] where some lanes come from the sequence and some do not (a wave
+/// holding paths past [`SOBOL_SAMPLES`]): lane by lane, out of line, as it is rare.
+#[inline(never)]
+fn mixed_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
+    let (mut first, mut second) = ([0.0f32; 8], [0.0f32; 8]);
+    for (lane, &key) in keys.iter().enumerate() {
+        [first[lane], second[lane]] = uniform2(key, dim);
+    }
+    [f32x8::from(first), f32x8::from(second)]
 }
 
 /// [`uniform2_lanes`] where every lane's numbers come from the sequence. Out of line: with
@@ -179,8 +197,11 @@ pub fn uniform2_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
 #[inline(never)]
 fn sobol_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
     let (pair, _) = dim::pair(dim);
-    let index = u32x8::from(keys.map(|key| key as u32));
-    let seed = u32x8::from(keys.map(|key| sobol_scramble(key, pair)));
+    let (mut index, mut seed) = ([0u32; 8], [0u32; 8]);
+    for (lane, &key) in keys.iter().enumerate() {
+        (index[lane], seed[lane]) = (key as u32, sobol_scramble(key, pair));
+    }
+    let (index, seed) = (u32x8::from(index), u32x8::from(seed));
     let below_one = f32x8::splat(1.0 - f32::EPSILON / 2.0);
     sobol_pair_lanes(index, seed).map(|u| u.min(below_one))
 }
