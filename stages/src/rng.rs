@@ -166,7 +166,7 @@ pub fn uniform2_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
         for (bits, &key) in bits.iter_mut().zip(keys) {
             *bits = independent_bits(key, pair);
         }
-        // The halves in a loop of their own, which the compiler vectorises.
+        // The halves in a loop of their own, as the two maps before it took them.
         let (mut first, mut second) = ([0.0f32; 8], [0.0f32; 8]);
         for lane in 0..8 {
             (first[lane], second[lane]) = (half(bits[lane], 0), half(bits[lane], 1));
