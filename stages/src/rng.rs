@@ -20,12 +20,16 @@
 //! a pure function of (seed, pixel, sample, dimension). The key says which sampler made it
 //! (its top bit), so the kernels need no extra parameter.
 
-use crate::sobol_pair::{sobol_pair, sobol_pair_lanes};
+use crate::sobol_pair::{hash_lanes, sobol_pair, sobol_pair_lanes};
+use sobol_burley::parts::hash;
 use wide::{f32x8, u32x8};
 
 /// Multiplier that spreads consecutive dimension counters over the 64-bit space
 /// (2^64 / golden ratio, as in SplitMix64).
 const GOLDEN_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// [`GOLDEN_GAMMA`]'s 32-bit counterpart (2^32 / golden ratio), for the Sobol seeds.
+const GOLDEN_GAMMA_32: u32 = 0x9E37_79B9;
 
 /// Domain separator so that a seed of 0 does not feed zeros into the mixer.
 const SEED_SALT: u64 = 0xD1B5_4A32_D192_ED03;
@@ -197,13 +201,13 @@ fn mixed_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
 #[inline(never)]
 fn sobol_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
     let (pair, _) = dim::pair(dim);
-    let (mut index, mut seed) = ([0u32; 8], [0u32; 8]);
+    let (mut index, mut pixel_hash) = ([0u32; 8], [0u32; 8]);
     for (lane, &key) in keys.iter().enumerate() {
-        (index[lane], seed[lane]) = (key as u32, sobol_scramble(key, pair));
+        (index[lane], pixel_hash[lane]) = (key as u32, (key >> 32) as u32);
     }
-    let (index, seed) = (u32x8::from(index), u32x8::from(seed));
+    let seed = hash_lanes(u32x8::from(pixel_hash) ^ u32x8::splat(pair_salt(pair)));
     let below_one = f32x8::splat(1.0 - f32::EPSILON / 2.0);
-    sobol_pair_lanes(index, seed).map(|u| u.min(below_one))
+    sobol_pair_lanes(u32x8::from(index), seed).map(|u| u.min(below_one))
 }
 
 /// Bounces whose decisions the Sobol sampler draws from the sequence (the camera's always
@@ -221,10 +225,19 @@ fn from_sequence(key: u64, dim: u32) -> bool {
     key & SOBOL_FLAG != 0 && (key as u32) < SOBOL_SAMPLES && dim < dim::at_bounce(SOBOL_BOUNCES, 0)
 }
 
-/// The seed of pair `pair`'s scramble and shuffle for the Sobol key `key`.
+/// The seed of pair `pair`'s scramble and shuffle for the Sobol key `key`: a 32-bit hash
+/// of the key's (seed, pixel) hash and the pair. 32 bits, not [`mix64`], so that eight
+/// lanes take one vector hash ([`sobol_lanes`]) where 64-bit multiplies would be scalar.
 #[inline(always)]
 fn sobol_scramble(key: u64, pair: u32) -> u32 {
-    mix64((key >> 32) ^ (u64::from(pair) + 1).wrapping_mul(GOLDEN_GAMMA)) as u32
+    hash((key >> 32) as u32 ^ pair_salt(pair))
+}
+
+/// What [`sobol_scramble`] mixes into the pixel's hash for pair `pair`: distinct for
+/// every pair and never zero.
+#[inline(always)]
+fn pair_salt(pair: u32) -> u32 {
+    pair.wrapping_add(1).wrapping_mul(GOLDEN_GAMMA_32)
 }
 
 /// Keeps the crate's f32 (which could round up to 1.0 in theory) in [0, 1).

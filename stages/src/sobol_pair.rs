@@ -76,7 +76,7 @@ pub fn sobol_pair_lanes(index: u32x8, seed: u32x8) -> [f32x8; 2] {
 
 /// `sobol_burley::parts::hash` on each lane.
 #[inline(always)]
-fn hash_lanes(n: u32x8) -> u32x8 {
+pub fn hash_lanes(n: u32x8) -> u32x8 {
     let mut n = n ^ u32x8::splat(HASH_SALT);
     n ^= n >> 16;
     n *= u32x8::splat(0x7feb_352d);
