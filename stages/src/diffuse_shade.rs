@@ -198,14 +198,15 @@ fn shade_lanes<E: Estimator>(
     if E::NEE {
         let lights = &world.lights;
         let u_point = uniform2_lanes(&key, d(dim::LIGHT_U));
-        let light: [u32; LANES] = if lights.needs_selection() {
-            key.map(|key| {
+        let mut light = [0u32; LANES];
+        if lights.needs_selection() {
+            // A loop, not `key.map`: the map's closure was compiled out of line, a call per
+            // lane (`objdump`, session 19).
+            for (light, &key) in light.iter_mut().zip(&key) {
                 let u_select = uniform(key, d(dim::LIGHT_SELECT));
-                lights.select(u_select.min(1.0 - f32::EPSILON)) as u32
-            })
-        } else {
-            [0; LANES]
-        };
+                *light = lights.select(u_select.min(1.0 - f32::EPSILON)) as u32;
+            }
+        }
         NeeLanes {
             active,
             position: point.position,

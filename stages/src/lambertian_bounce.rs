@@ -248,6 +248,20 @@ impl BounceLanes {
         let origin = offset_origin(&point, normal, next);
         let throughput = self.throughput * reflectance;
         let pdf = pdf.to_array();
+        let first = self.path[0] as usize;
+        let whole_group = self.active == 0xff
+            && carries == 0xff
+            && (0..8).all(|lane| self.path[lane] as usize == first + lane);
+        if whole_group {
+            // Eight neighbouring paths that all go on (most groups of the diffuse shade
+            // stage): whole-group copies instead of a store per lane and component.
+            let group = first..first + 8;
+            paths.throughput[group.clone()].copy_from_slice(&throughput.to_vec3s());
+            paths.prev_pdf[group.clone()].copy_from_slice(&pdf);
+            paths.origin[group.clone()].copy_from_slice(&origin.to_vec3s());
+            paths.direction[group].copy_from_slice(&next.to_vec3s());
+            return;
+        }
         let mut active = self.active;
         while active != 0 {
             let lane = active.trailing_zeros() as usize;

@@ -87,6 +87,16 @@ impl Lanes3 {
             z: mask.select(t.z, f.z),
         }
     }
+    /// The eight lanes as `Vec3`s, for storing a whole group at once.
+    #[inline(always)]
+    pub fn to_vec3s(&self) -> [Vec3; 8] {
+        let (x, y, z) = (self.x.to_array(), self.y.to_array(), self.z.to_array());
+        let mut out = [Vec3::ZERO; 8];
+        for (lane, v) in out.iter_mut().enumerate() {
+            *v = Vec3::new(x[lane], y[lane], z[lane]);
+        }
+        out
+    }
     /// Lane `i` as a `Vec3`.
     #[inline(always)]
     pub fn lane(&self, i: usize) -> Vec3 {
