@@ -9,7 +9,7 @@
 //! multiply-add), so a vertex or an edge shared by two triangles is evaluated identically
 //! whichever leaves and lanes they sit in, which is what watertightness needs.
 
-use crate::watertight::shear_axes;
+use crate::watertight::{shear, shear_axes};
 use glam::Vec3A;
 use obvhs::triangle::Triangle;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Not, Sub};
@@ -152,16 +152,12 @@ impl<V: Lanes> PacketRay<V> {
     /// zero).
     #[inline(always)]
     pub fn new(origin: Vec3A, direction: Vec3A) -> Self {
-        let [kx, ky, kz] = shear_axes(direction);
-        let dz = direction[kz];
+        let axes = shear_axes(direction);
+        let [sx, sy, sz] = shear(direction, axes);
         Self {
             origin: [V::splat(origin.x), V::splat(origin.y), V::splat(origin.z)],
-            axes: [kx, ky, kz],
-            shear: [
-                V::splat(direction[kx] / dz),
-                V::splat(direction[ky] / dz),
-                V::splat(1.0 / dz),
-            ],
+            axes,
+            shear: [V::splat(sx), V::splat(sy), V::splat(sz)],
         }
     }
 

@@ -48,19 +48,30 @@ pub fn shear_axes(direction: Vec3A) -> [usize; 3] {
     }
 }
 
+/// The shear constants of the ray along `direction` with axes `[kx, ky, kz]`
+/// ([`shear_axes`]): d_kx / d_kz, d_ky / d_kz and 1 / d_kz, the first two as products with
+/// the third. One division rather than three: a ray's setup is a large part of its cost in
+/// a small scene, and any constants serve, provided every triangle of the ray is tested
+/// with the same ones (which is what makes the test watertight).
+#[inline(always)]
+pub fn shear(direction: Vec3A, [kx, ky, kz]: [usize; 3]) -> [f32; 3] {
+    let sz = 1.0 / direction[kz];
+    [direction[kx] * sz, direction[ky] * sz, sz]
+}
+
 impl ShearedRay {
     /// Prepares the ray from `origin` along `direction` (need not be normalised, must not
     /// be zero).
     #[inline(always)]
     pub fn new(origin: Vec3A, direction: Vec3A) -> Self {
         let [kx, ky, kz] = shear_axes(direction);
-        let dz = direction[kz];
+        let [sx, sy, sz] = shear(direction, [kx, ky, kz]);
         let axis = |k: usize| Vec3A::AXES[k];
         Self {
             origin,
-            row_x: axis(kx) - (direction[kx] / dz) * axis(kz),
-            row_y: axis(ky) - (direction[ky] / dz) * axis(kz),
-            row_z: (1.0 / dz) * axis(kz),
+            row_x: axis(kx) - sx * axis(kz),
+            row_y: axis(ky) - sy * axis(kz),
+            row_z: sz * axis(kz),
         }
     }
 
