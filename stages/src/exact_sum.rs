@@ -26,7 +26,9 @@ impl ExactSum {
 
     /// Adds `value` exactly. Must be finite (the accumulate stage drops NaN and infinities
     /// before they get here); a NaN or infinity is ignored.
-    #[inline]
+    // Always inlined: as a call per channel the accumulate stage was 1.19× slower
+    // (BENCHMARKS.md, "Session 19").
+    #[inline(always)]
     pub fn add_f32(&mut self, value: f32) {
         let bits = value.to_bits();
         let biased_exponent = (bits >> 23) & 0xff;
@@ -74,7 +76,7 @@ impl ExactSum {
     }
 
     /// Adds `wide` (below 2^88) times the unit of limb `limb` (at most 3).
-    #[inline]
+    #[inline(always)]
     fn add_at(&mut self, limb: usize, wide: u128) {
         let (lo, hi) = (wide as u64, (wide >> 64) as u64);
         let (s, c0) = self.limbs[limb].overflowing_add(lo);
@@ -94,7 +96,7 @@ impl ExactSum {
     }
 
     /// Subtracts `wide` (below 2^88) times the unit of limb `limb` (at most 3).
-    #[inline]
+    #[inline(always)]
     fn sub_at(&mut self, limb: usize, wide: u128) {
         let (lo, hi) = (wide as u64, (wide >> 64) as u64);
         let (s, b0) = self.limbs[limb].overflowing_sub(lo);
