@@ -3,6 +3,8 @@
 # round by round, and what is reported is the median over rounds of each round's ratio
 # (B's speed over A's), for the whole render and for each stage's time per item (from
 # --stats), so that a minute when the machine is busy slows both sides of a ratio alike.
+# Resolution: the same binary on both sides (an A/A run, BENCHMARKS.md "Session 19") gave
+# paths/s 1.009 (0.995-1.014) over 7 rounds, so ratios within about ±1 % are noise.
 # Build each side into its own target directory, e.g.
 #   git stash; CARGO_TARGET_DIR=/tmp/a cargo build --release; git stash pop
 #   cargo build --release
@@ -10,7 +12,7 @@
 # usage: benches/ab.sh rounds scene spp binA binB [render options...]
 set -euo pipefail
 if [ $# -lt 5 ]; then
-  sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 fi
 rounds=$1; scene=$2; spp=$3; a=$4; b=$5; shift 5
