@@ -162,7 +162,8 @@ impl<V: Lanes> PacketRay<V> {
     }
 
     /// The distance to each lane's triangle where it is hit within [`t_min`, `t_max`], and
-    /// the mask of lanes hit (bit `i` for lane `i`). Either side of a triangle counts.
+    /// the mask of lanes hit (bit `i` for lane `i`). Either side of a triangle counts. The
+    /// distances of lanes not hit are unspecified.
     #[inline(always)]
     pub fn intersect(&self, packet: &TrianglePacket<V>, t_min: f32, t_max: f32) -> (V, u32) {
         let [kx, ky, kz] = self.axes;
@@ -207,13 +208,16 @@ impl<V: Lanes> PacketRay<V> {
         let some_negative = u.simd_lt(zero) | v.simd_lt(zero) | w.simd_lt(zero);
         let some_positive = u.simd_gt(zero) | v.simd_gt(zero) | w.simd_gt(zero);
         let det = u + v + w;
+        let inside = !(some_negative & some_positive) & !det.simd_eq(zero);
+        let filled = (1u32 << packet.count) - 1;
+        if inside.to_bitmask() & filled == 0 {
+            // The ray passes outside every triangle: no distance to divide out. (The
+            // division is the test's longest latency; most packets a ray visits it misses.)
+            return (det, 0);
+        }
         let scaled_t = u * (sz * az) + v * (sz * bz) + w * (sz * cz);
         let t = scaled_t / det;
-        let hit = !(some_negative & some_positive)
-            & !det.simd_eq(zero)
-            & t.simd_ge(V::splat(t_min))
-            & t.simd_le(V::splat(t_max));
-        let filled = (1u32 << packet.count) - 1;
+        let hit = inside & t.simd_ge(V::splat(t_min)) & t.simd_le(V::splat(t_max));
         (t, hit.to_bitmask() & filled)
     }
 
