@@ -4,7 +4,9 @@
 # (B's speed over A's), for the whole render and for each stage's time per item (from
 # --stats), so that a minute when the machine is busy slows both sides of a ratio alike.
 # Resolution: the same binary on both sides (an A/A run, BENCHMARKS.md "Session 19") gave
-# paths/s 1.009 (0.995-1.014) over 7 rounds, so ratios within about ±1 % are noise.
+# paths/s 1.009 (0.995-1.014) over 7 rounds, so ratios within about ±1 % are noise. On a
+# machine busy in bursts (session 20's Zen 1: rounds 0.75-1.31 apart), run 15 rounds or more
+# and read the "best" column beside the median.
 # Build each side into its own target directory, e.g.
 #   git stash; CARGO_TARGET_DIR=/tmp/a cargo build --release; git stash pop
 #   cargo build --release
@@ -12,7 +14,7 @@
 # usage: benches/ab.sh rounds scene spp binA binB [render options...]
 set -euo pipefail
 if [ $# -lt 5 ]; then
-  sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 fi
 rounds=$1; scene=$2; spp=$3; a=$4; b=$5; shift 5
@@ -42,11 +44,16 @@ for line in open(sys.argv[1]):
 pairs = [v for v in runs.values() if "A" in v and "B" in v]
 def report(name, a_of, b_of, higher_is_faster):
     ratios = [b_of(p) / a_of(p) if higher_is_faster else a_of(p) / b_of(p) for p in pairs]
+    best = max if higher_is_faster else min
+    a_best, b_best = best(a_of(p) for p in pairs), best(b_of(p) for p in pairs)
     print(f"{name:<14}{statistics.median(a_of(p) for p in pairs):>14.4g}"
           f"{statistics.median(b_of(p) for p in pairs):>14.4g}{statistics.median(ratios):>10.3f}"
+          f"{(b_best / a_best if higher_is_faster else a_best / b_best):>8.3f}"
           f"   {min(ratios):.3f}-{max(ratios):.3f}, B faster in {sum(x > 1 for x in ratios)} of {len(ratios)}")
-print(f"{len(pairs)} rounds; ratio = B's speed over A's (> 1: B faster), median over rounds")
-print(f"{'':<14}{'A':>14}{'B':>14}{'ratio':>10}   range")
+print(f"{len(pairs)} rounds; ratio = B's speed over A's (> 1: B faster), median over rounds;")
+print("best = B's best round over A's best round (contention only slows a run down, so on a")
+print("machine busy in bursts each side's best round is its speed when left alone)")
+print(f"{'':<14}{'A':>14}{'B':>14}{'ratio':>10}{'best':>8}   range")
 report("paths/s", lambda p: p["A"]["paths_per_second"], lambda p: p["B"]["paths_per_second"], True)
 stages = [s for s in pairs[0]["A"]["per_item"] if all(s in p[x]["per_item"] for p in pairs for x in "AB")]
 for s in stages:
