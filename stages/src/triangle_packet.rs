@@ -211,8 +211,9 @@ impl<V: Lanes> PacketRay<V> {
         let inside = !(some_negative & some_positive) & !det.simd_eq(zero);
         let filled = (1u32 << packet.count) - 1;
         if inside.to_bitmask() & filled == 0 {
-            // The ray passes outside every triangle: no distance to divide out. (The
-            // division is the test's longest latency; most packets a ray visits it misses.)
+            // The ray passes outside every triangle: no distance to divide out. The
+            // division is the test's longest latency; skipping it made occlusion 6 % faster
+            // on Zen 1 (BENCHMARKS.md, "Session 20"), with the same hits.
             return (det, 0);
         }
         let scaled_t = u * (sz * az) + v * (sz * bz) + w * (sz * cz);
