@@ -43,12 +43,13 @@ for line in open(sys.argv[1]):
     runs[r["round"]][r["side"]] = r
 pairs = [v for v in runs.values() if "A" in v and "B" in v]
 def report(name, a_of, b_of, higher_is_faster):
-    ratios = [b_of(p) / a_of(p) if higher_is_faster else a_of(p) / b_of(p) for p in pairs]
+    speedup = (lambda a, b: b / a) if higher_is_faster else (lambda a, b: a / b)
     best = max if higher_is_faster else min
-    a_best, b_best = best(a_of(p) for p in pairs), best(b_of(p) for p in pairs)
+    ratios = [speedup(a_of(p), b_of(p)) for p in pairs]
+    best_ratio = speedup(best(a_of(p) for p in pairs), best(b_of(p) for p in pairs))
     print(f"{name:<14}{statistics.median(a_of(p) for p in pairs):>14.4g}"
           f"{statistics.median(b_of(p) for p in pairs):>14.4g}{statistics.median(ratios):>10.3f}"
-          f"{(b_best / a_best if higher_is_faster else a_best / b_best):>8.3f}"
+          f"{best_ratio:>8.3f}"
           f"   {min(ratios):.3f}-{max(ratios):.3f}, B faster in {sum(x > 1 for x in ratios)} of {len(ratios)}")
 print(f"{len(pairs)} rounds; ratio = B's speed over A's (> 1: B faster), median over rounds;")
 print("best = B's best round over A's best round (contention only slows a run down, so on a")
