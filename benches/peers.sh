@@ -21,9 +21,18 @@ cargo build --release --quiet
 wp=./target/release/wavepath
 tmp=$(mktemp -d)
 pixels=$((256 * 256))
+# Mitsuba 3.9.1 on one thread (`dr.set_thread_count(1)`) prints its result and then never
+# exits, and its EXR is never written: `write_bitmap` writes asynchronously, on Dr.Jit's
+# thread pool, whose one worker never takes the task (seen on 2026-12-19). The peer's script
+# therefore runs under an interpreter that gives the pool a second thread once the script
+# (and its timing) is done, so that the write completes and the process ends.
+mitsuba_render() {
+  "$py" -c 'import runpy, sys; sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name="__main__"); import drjit; drjit.set_thread_count(2)' \
+    "$peers/mitsuba_render.py" "$@"
+}
 relmse() { "$wp" compare "$1" "$ref/reference.exr" --json | python3 -c 'import json,sys; d=json.load(sys.stdin); print(d["all"]["relmse"], d["lit_non_emitter"]["relative_bias"][0], d["all"]["relative_bias"][0])'; }
 # The first llvm run compiles and caches Mitsuba's kernels: do it before timing.
-"$py" "$peers/mitsuba_render.py" "$ref" 16 "$tmp/warm.exr" --variant llvm_ad_rgb --threads "$threads" > /dev/null
+mitsuba_render "$ref" 16 "$tmp/warm.exr" --variant llvm_ad_rgb --threads "$threads" > /dev/null
 for round in $(seq "$rounds"); do
   for config in ${WAVEPATH_CONFIGS:-mis:independent mis:sobol cosine:independent cosine:sobol lecture:independent}; do
     est=${config%:*}; sampler=${config#*:}
@@ -32,7 +41,7 @@ for round in $(seq "$rounds"); do
   done
   for config in ${MITSUBA_CONFIGS:-llvm_ad_rgb:independent llvm_ad_rgb:ldsampler scalar_rgb:independent}; do
     variant=${config%:*}; sampler=${config#*:}
-    s=$("$py" "$peers/mitsuba_render.py" "$ref" "$spp" "$tmp/mi.exr" --variant "$variant" --sampler "$sampler" --threads "$threads" --seed "$round" | python3 -c 'import json,sys; print(json.load(sys.stdin)["render_s"])')
+    s=$(mitsuba_render "$ref" "$spp" "$tmp/mi.exr" --variant "$variant" --sampler "$sampler" --threads "$threads" --seed "$round" | python3 -c 'import json,sys; print(json.load(sys.stdin)["render_s"])')
     echo "mitsuba-$variant-$sampler $round $s $(relmse "$tmp/mi.exr")"
   done
 done | tee "$tmp/runs.txt"
