@@ -170,6 +170,9 @@ def main():
         acc = img if acc is None else acc + img
     acc /= a.passes
     t2 = time.perf_counter()
+    # Timing is done: on one pool thread (`--threads 1`) Mitsuba 3.9.1 never completes the
+    # EXR write (nor exits), with or without `write_async`; a second thread lets it.
+    dr.set_thread_count(max(a.threads, 2))
     mi.util.write_bitmap(a.out, mi.TensorXf(acc.astype("float32")))
     print(json.dumps({"renderer": f"mitsuba-{mi.__version__}-{a.variant}", "spp": a.spp,
                       "load_s": t1 - t0, "render_s": t2 - t1, "mean": acc.mean(axis=(0, 1)).tolist()}))

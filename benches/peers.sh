@@ -22,10 +22,10 @@ wp=./target/release/wavepath
 tmp=$(mktemp -d)
 pixels=$((256 * 256))
 # Mitsuba 3.9.1 on one thread (`dr.set_thread_count(1)`) prints its result and then never
-# exits, and its EXR is never written: `write_bitmap` writes asynchronously, on Dr.Jit's
-# thread pool, whose one worker never takes the task (seen on 2026-12-19). The peer's script
-# therefore runs under an interpreter that gives the pool a second thread once the script
-# (and its timing) is done, so that the write completes and the process ends.
+# writes its EXR nor exits: the write waits on Dr.Jit's pool, whose one worker never takes
+# it, with or without `write_async` (seen on 2026-12-19). The peer's script is not ours to
+# change, so it runs under an interpreter that gives the pool a second thread once the
+# script (and its timing) is done; benches/mitsuba_scene.py does the same itself.
 mitsuba_render() {
   "$py" -c 'import runpy, sys; sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name="__main__"); import drjit; drjit.set_thread_count(2)' \
     "$peers/mitsuba_render.py" "$@"
