@@ -37,7 +37,7 @@ impl Column {
         match self {
             Column::Mean(c) => p.mean(c).to_ne_bytes(),
             Column::Variance(c) => p.variance(c).to_ne_bytes(),
-            Column::SumWord(c, w) => p.sum[c].to_words()[w].to_ne_bytes(),
+            Column::SumWord(c, w) => p.sum[c].word(w).to_ne_bytes(),
             Column::SumSquaresHalf(c, high) => {
                 let bits = p.sum_sq[c].to_bits();
                 ((if high { bits >> 32 } else { bits }) as u32).to_ne_bytes()
@@ -85,9 +85,13 @@ impl<P: PixelSums> SamplesWriter for LazyChannel<'_, P> {
     fn extract_line(&self, line: LineRefMut<'_>) {
         let (x0, y) = (line.location.position.x(), line.location.position.y());
         // Every sample type here is 4 bytes wide; the encoder sizes the line for it.
-        for (i, out) in line.value.chunks_exact_mut(4).enumerate() {
-            let pixel = self.pixels.pixel((x0 + i) as u32, y as u32);
-            out.copy_from_slice(&self.column.bytes(pixel));
-        }
+        let mut out = line.value.chunks_exact_mut(4);
+        let count = out.len() as u32;
+        self.pixels
+            .for_each_in_row(y as u32, x0 as u32, count, |pixel| {
+                if let Some(out) = out.next() {
+                    out.copy_from_slice(&self.column.bytes(pixel));
+                }
+            });
     }
 }

@@ -29,9 +29,10 @@ use crate::image::Image;
 use crate::pixel_sums::{PixelSum, PixelSums};
 use crate::scene::hash::hex;
 use anyhow::{Context, Result, anyhow, bail};
+use exr::meta::attribute::LineOrder;
 use exr::prelude::{
-    AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, Layer, LayerAttributes, Text,
-    WritableImage,
+    AnyChannel, AnyChannels, AttributeValue, Blocks, Compression, Encoding, FlatSamples, Layer,
+    LayerAttributes, Text, WritableImage,
 };
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
@@ -227,7 +228,7 @@ impl FilmState {
     /// Reads a file [`Self::write`] wrote, checking its checksum.
     pub fn read(path: &Path) -> Result<Self> {
         let not_a_film = || format!("{} is not a wavepath film", path.display());
-        // The file's bytes go before the state is assembled: at 1920×1080 they are 75 MB.
+        // The file's bytes go before the state is assembled: at 1920×1080 they are 85 MB.
         let layer = {
             let bytes =
                 std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -376,17 +377,21 @@ fn checksum(pixels: &impl PixelSums, record: &FilmRecord<'_>) -> String {
     let mut h = Sha256::new();
     h.update(pixels.width().to_le_bytes());
     h.update(pixels.height().to_le_bytes());
+    // A row's bytes are gathered and hashed at once: the same bytes as one update per
+    // word, with fewer calls.
+    let mut row = Vec::new();
     for y in 0..pixels.height() {
-        for x in 0..pixels.width() {
-            let p = pixels.pixel(x, y);
+        row.clear();
+        pixels.for_each_in_row(y, 0, pixels.width(), |p| {
             for c in 0..3 {
                 for w in p.sum[c].to_words() {
-                    h.update(w.to_le_bytes());
+                    row.extend_from_slice(&w.to_le_bytes());
                 }
-                h.update(p.sum_sq[c].to_bits().to_le_bytes());
+                row.extend_from_slice(&p.sum_sq[c].to_bits().to_le_bytes());
             }
-            h.update(p.count.to_le_bytes());
-        }
+            row.extend_from_slice(&p.count.to_le_bytes());
+        });
+        h.update(&row);
     }
     h.update(record.dropped.to_le_bytes());
     h.update(format_ranges(record.ranges).as_bytes());
@@ -398,6 +403,19 @@ fn checksum(pixels: &impl PixelSums, record: &FilmRecord<'_>) -> String {
     }
     hex(&h.finalize())
 }
+
+/// How the blocks are compressed and laid out: run-length coded scan lines, in increasing
+/// order (one order, so that the same film gives the same bytes). Of the 43 channels, 30
+/// hold the exact sums' words, whose high words are constant over most of the image, and
+/// run lengths take those nearly as well as ZIP does at a fraction of its time. Re-encoding
+/// the same 1920×1080 film: RLE 0.43 s and 66 MB, ZIP (16 lines) 2.56 s and 56 MB, PIZ
+/// 2.08 s and 75 MB, uncompressed 0.38 s and 357 MB; RLE files are 8–19 % larger than ZIP's
+/// (BENCHMARKS.md, "Session 22").
+const ENCODING: Encoding = Encoding {
+    compression: Compression::RLE,
+    blocks: Blocks::ScanLines,
+    line_order: LineOrder::Increasing,
+};
 
 /// Encodes the EXR file of `pixels` and `record` into `out`. The channels are computed
 /// scan line by scan line as the encoder asks for them ([`LazyChannel`]).
@@ -446,7 +464,7 @@ fn encode(pixels: &impl PixelSums, record: &FilmRecord<'_>, out: impl Write + Se
     let layer = Layer::new(
         (pixels.width() as usize, pixels.height() as usize),
         attributes,
-        Encoding::SMALL_LOSSLESS,
+        ENCODING,
         AnyChannels::sort(channels.into()),
     );
     let image = exr::prelude::Image::from_layer(layer);

@@ -693,9 +693,17 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let output = &run.cost;
 
     let image = run.film.mean();
-    write_film(&run.film, &identity, std::slice::from_ref(&run.held), &out)?;
     let png = out.with_extension("png");
-    image.write_png(&png)?;
+    // The PNG is encoded on a thread of its own while the EXR is: the EXR's checksum and
+    // channel extraction keep one thread busy, and the PNG's deflate would follow them.
+    std::thread::scope(|scope| {
+        let png_writer = scope.spawn(|| image.write_png(&png));
+        let exr = write_film(&run.film, &identity, std::slice::from_ref(&run.held), &out);
+        let png = png_writer
+            .join()
+            .map_err(|_| anyhow::anyhow!("the PNG writer stopped unexpectedly"))?;
+        exr.and(png)
+    })?;
     let left_out = wavepath::features::left_out(&prepared.world, &settings);
     if args.profile {
         eprint!("{}", output.profile.table(output.seconds, settings.threads));

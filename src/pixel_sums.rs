@@ -5,6 +5,7 @@
 
 use crate::film::{Film, variance_of_mean};
 use wavepath_stages::exact_sum::ExactSum;
+use wavepath_stages::film::FilmTile;
 
 /// One pixel's sums.
 #[derive(Clone, Copy, Debug)]
@@ -38,6 +39,15 @@ pub trait PixelSums: Sync {
     fn height(&self) -> u32;
     /// The sums of pixel (`x`, `y`), which must lie inside the film.
     fn pixel(&self, x: u32, y: u32) -> PixelSum<'_>;
+
+    /// Calls `visit` with pixels `x0..x0 + count` of row `y` (inside the film), in order.
+    /// The same pixels as [`Self::pixel`] gives; storage that can walk a row faster than
+    /// pixel by pixel says how.
+    fn for_each_in_row(&self, y: u32, x0: u32, count: u32, mut visit: impl FnMut(PixelSum<'_>)) {
+        for x in x0..x0 + count {
+            visit(self.pixel(x, y));
+        }
+    }
 }
 
 impl PixelSums for Film {
@@ -60,10 +70,72 @@ impl PixelSums for Film {
                 && (tile.tile.y0..tile.tile.y0 + tile.tile.height).contains(&y)
         );
         let i = ((y - tile.tile.y0) * tile.tile.width + (x - tile.tile.x0)) as usize;
-        PixelSum {
-            sum: &tile.sum[i],
-            sum_sq: &tile.sum_sq[i],
-            count: tile.count[i],
+        tile_pixel(tile, i)
+    }
+
+    /// Tile by tile along the row: finding each pixel's tile anew took two integer
+    /// divisions per pixel and channel, a fifth of a 1080p file's write time in `perf`.
+    fn for_each_in_row(&self, y: u32, x0: u32, count: u32, mut visit: impl FnMut(PixelSum<'_>)) {
+        let side = self.tile_side();
+        let tiles_per_row = self.width.div_ceil(side);
+        let row_of_tiles = (y / side) * tiles_per_row;
+        let end = x0 + count;
+        let mut x = x0;
+        while x < end {
+            let tile = &self.tiles[(row_of_tiles + x / side) as usize];
+            let (tx0, width) = (tile.tile.x0, tile.tile.width);
+            let row_start = ((y - tile.tile.y0) * width) as usize;
+            let run_end = end.min(tx0 + width);
+            for i in (x - tx0)..(run_end - tx0) {
+                visit(tile_pixel(tile, row_start + i as usize));
+            }
+            x = run_end;
+        }
+    }
+}
+
+/// The sums of `tile`'s pixel `i` (row-major within the tile).
+fn tile_pixel(tile: &FilmTile, i: usize) -> PixelSum<'_> {
+    PixelSum {
+        sum: &tile.sum[i],
+        sum_sq: &tile.sum_sq[i],
+        count: tile.count[i],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_walked_tile_by_tile_gives_the_pixels_one_by_one() {
+        // 37 × 20 in tiles of 16: the right-hand tiles are 5 wide, the bottom ones 4 high.
+        let mut film = Film::new(37, 20, 16);
+        for tile in &mut film.tiles {
+            for (i, count) in tile.count.iter_mut().enumerate() {
+                let (x, y) = (tile.tile.x0 + i as u32 % tile.tile.width, tile.tile.y0);
+                let y = y + i as u32 / tile.tile.width;
+                *count = y * 1000 + x;
+            }
+        }
+        for y in [0, 15, 16, 19] {
+            for (x0, count) in [
+                (0, 37),
+                (3, 20),
+                (15, 2),
+                (16, 21),
+                (31, 6),
+                (36, 1),
+                (5, 0),
+            ] {
+                let mut walked = Vec::new();
+                film.for_each_in_row(y, x0, count, |p| walked.push(p.count));
+                let one_by_one: Vec<u32> =
+                    (x0..x0 + count).map(|x| film.pixel(x, y).count).collect();
+                assert_eq!(walked, one_by_one, "row {y} from {x0}, {count} pixels");
+                let expected: Vec<u32> = (x0..x0 + count).map(|x| y * 1000 + x).collect();
+                assert_eq!(walked, expected);
+            }
         }
     }
 }

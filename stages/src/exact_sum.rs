@@ -156,6 +156,13 @@ impl ExactSum {
         words
     }
 
+    /// Word `w` (below [`Self::WORDS`]) of [`Self::to_words`] alone: the EXR writer asks for
+    /// one word of each pixel per channel, and making all ten for each of the thirty
+    /// word channels took 6 % of a 1080p render's run time in `perf`.
+    pub fn word(&self, w: usize) -> u32 {
+        (self.limbs[w / 2] >> (32 * (w % 2))) as u32
+    }
+
     /// The sum [`Self::to_words`] wrote.
     pub fn from_words(words: [u32; Self::WORDS]) -> Self {
         let mut limbs = [0; LIMBS];
@@ -266,5 +273,11 @@ mod tests {
     fn words_round_trip() {
         let s = sum_of(&[1.0e20, -3.0e-40, 7.25]);
         assert_eq!(ExactSum::from_words(s.to_words()), s);
+        let words: Vec<u32> = (0..ExactSum::WORDS).map(|w| s.word(w)).collect();
+        assert_eq!(
+            words,
+            s.to_words(),
+            "one word at a time gives the same words"
+        );
     }
 }
