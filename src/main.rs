@@ -696,6 +696,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let png = out.with_extension("png");
     // The PNG is encoded on a thread of its own while the EXR is: the EXR's checksum and
     // channel extraction keep one thread busy, and the PNG's deflate would follow them.
+    let write_start = std::time::Instant::now();
     std::thread::scope(|scope| {
         let png_writer = scope.spawn(|| image.write_png(&png));
         let exr = write_film(&run.film, &identity, std::slice::from_ref(&run.held), &out);
@@ -704,6 +705,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
             .map_err(|_| anyhow::anyhow!("the PNG writer stopped unexpectedly"))?;
         exr.and(png)
     })?;
+    let write_seconds = write_start.elapsed().as_secs_f64();
     let left_out = wavepath::features::left_out(&prepared.world, &settings);
     if args.profile {
         eprint!("{}", output.profile.table(output.seconds, settings.threads));
@@ -745,6 +747,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         "seconds": output.seconds,
         "load_seconds": prepared.load_seconds,
         "bvh_build_seconds": prepared.world.build_time.as_secs_f64(),
+        "write_seconds": write_seconds,
         "camera_bins": prepared.world.camera_bins.as_ref().map(|bins| {
             let counts = bins.counts();
             serde_json::json!({

@@ -50,6 +50,7 @@ fn render_writes_exr_png_and_a_json_summary_named_after_the_scene_folder() {
         "spp",
         "seconds",
         "load_seconds",
+        "write_seconds",
         "paths_per_second",
         "rays_per_second",
         "nan_or_inf_dropped",
