@@ -24,11 +24,17 @@ pub fn write_atomically_with(
 }
 
 /// Replaces `path` atomically with what `write` writes into the temporary file, so that
-/// large files can be streamed there rather than assembled in memory first.
+/// large files can be streamed there rather than assembled in memory first. The temporary
+/// file is open for reading too, so that a writer can go back over what it wrote.
 pub fn write_atomically_by(path: &Path, write: impl FnOnce(&mut File) -> Result<()>) -> Result<()> {
     let temporary = temporary_path(path);
     let result = (|| -> Result<()> {
-        let mut file = File::create(&temporary)
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&temporary)
             .with_context(|| format!("cannot create {}", temporary.display()))?;
         write(&mut file).with_context(|| format!("cannot write {}", temporary.display()))?;
         file.sync_all()

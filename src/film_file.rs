@@ -36,7 +36,7 @@ use exr::prelude::{
 };
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
-use std::io::{BufWriter, Cursor, Seek, Write};
+use std::io::{BufWriter, Cursor, Read, Seek, SeekFrom, Write};
 use std::ops::Range;
 use std::path::Path;
 use wavepath_stages::exact_sum::ExactSum;
@@ -220,9 +220,7 @@ impl FilmState {
 
     /// Writes the EXR file atomically (the old file stays whole if writing fails).
     pub fn write(&self, path: &Path) -> Result<()> {
-        write_atomically_by(path, |file| {
-            encode(self, &self.record(), BufWriter::new(file))
-        })
+        write_atomically_by(path, |file| encode(self, &self.record(), file))
     }
 
     /// Reads a file [`Self::write`] wrote, checking its checksum.
@@ -347,7 +345,7 @@ pub fn write_film(
         dropped: film.dropped(),
         git_revision: env!("WAVEPATH_GIT_REVISION"),
     };
-    write_atomically_by(path, |file| encode(film, &record, BufWriter::new(file)))
+    write_atomically_by(path, |file| encode(film, &record, file))
 }
 
 /// The layer of an EXR file's bytes.
@@ -417,9 +415,68 @@ const ENCODING: Encoding = Encoding {
     line_order: LineOrder::Increasing,
 };
 
+/// Stands for the checksum in the header while the file is written: as long as the hex
+/// digest, which then overwrites it in place ([`fill_in_checksum`]).
+const CHECKSUM_PLACEHOLDER: &str =
+    "................................................................";
+
+/// How far into a file its header's checksum line is looked for: the header is a few KB.
+const HEADER_SEARCH_BYTES: u64 = 1 << 20;
+
 /// Encodes the EXR file of `pixels` and `record` into `out`. The channels are computed
-/// scan line by scan line as the encoder asks for them ([`LazyChannel`]).
-fn encode(pixels: &impl PixelSums, record: &FilmRecord<'_>, out: impl Write + Seek) -> Result<()> {
+/// scan line by scan line as the encoder asks for them ([`LazyChannel`]). The checksum is
+/// computed on a thread of its own meanwhile and written into the header afterwards: on a
+/// CPU without SHA instructions it took about as long as the rest of a 1080p file's write,
+/// and beside it the whole command ran 0.93× as long on two cores (BENCHMARKS.md, "Session
+/// 22"). The bytes are those of a file whose header had the checksum from the start.
+fn encode(
+    pixels: &impl PixelSums,
+    record: &FilmRecord<'_>,
+    out: &mut (impl Read + Write + Seek),
+) -> Result<()> {
+    std::thread::scope(|scope| {
+        let digest = scope.spawn(|| checksum(pixels, record));
+        let encoded = encode_with_placeholder(pixels, record, &mut *out);
+        let digest = digest
+            .join()
+            .map_err(|_| anyhow!("the checksum thread stopped unexpectedly"))?;
+        encoded?;
+        fill_in_checksum(out, &digest)
+    })
+}
+
+/// Overwrites [`CHECKSUM_PLACEHOLDER`] in the header of the EXR file in `out` with
+/// `digest`.
+fn fill_in_checksum(out: &mut (impl Read + Write + Seek), digest: &str) -> Result<()> {
+    if digest.len() != CHECKSUM_PLACEHOLDER.len() {
+        bail!(
+            "a checksum of {} characters, not {}",
+            digest.len(),
+            CHECKSUM_PLACEHOLDER.len()
+        );
+    }
+    // The checksum line follows `git_revision`'s, so a newline precedes it; and the header
+    // comes first in the file, so the first occurrence is the header's.
+    let line = format!("\nchecksum={CHECKSUM_PLACEHOLDER}\n");
+    out.seek(SeekFrom::Start(0))?;
+    let mut head = Vec::new();
+    Read::take(&mut *out, HEADER_SEARCH_BYTES).read_to_end(&mut head)?;
+    let at = head
+        .windows(line.len())
+        .position(|w| w == line.as_bytes())
+        .ok_or_else(|| anyhow!("the EXR header has no checksum line to fill in"))?;
+    out.seek(SeekFrom::Start((at + "\nchecksum=".len()) as u64))?;
+    out.write_all(digest.as_bytes())?;
+    out.seek(SeekFrom::End(0))?;
+    Ok(())
+}
+
+/// [`encode`] with [`CHECKSUM_PLACEHOLDER`] for the checksum.
+fn encode_with_placeholder(
+    pixels: &impl PixelSums,
+    record: &FilmRecord<'_>,
+    out: &mut (impl Write + Seek),
+) -> Result<()> {
     let mut channels = Vec::new();
     let mut channel = |name: String, column: Column| {
         channels.push(AnyChannel::new(
@@ -448,7 +505,7 @@ fn encode(pixels: &impl PixelSums, record: &FilmRecord<'_>, out: impl Write + Se
         ("spp", record.spp().to_string()),
         ("dropped", record.dropped.to_string()),
         ("git_revision", record.git_revision.to_string()),
-        ("checksum", checksum(pixels, record)),
+        ("checksum", CHECKSUM_PLACEHOLDER.to_string()),
     ]);
     let header: String = lines
         .iter()
@@ -468,10 +525,12 @@ fn encode(pixels: &impl PixelSums, record: &FilmRecord<'_>, out: impl Write + Se
         AnyChannels::sort(channels.into()),
     );
     let image = exr::prelude::Image::from_layer(layer);
+    let mut buffered = BufWriter::new(out);
     image
         .write()
-        .to_buffered(out)
+        .to_buffered(&mut buffered)
         .context("cannot encode the EXR image")?;
+    buffered.flush()?;
     Ok(())
 }
 
@@ -537,16 +596,21 @@ mod tests {
         film
     }
 
-    #[test]
-    fn a_film_is_written_from_its_tiles_with_the_bytes_of_its_row_major_state() {
-        let film = ragged_film();
-        let identity = FilmIdentity::new(
+    /// The identity of a render with the default settings of a scene whose hash is `scene`.
+    fn plain_identity() -> FilmIdentity {
+        FilmIdentity::new(
             "scene",
             &Default::default(),
             Default::default(),
             false,
             false,
-        );
+        )
+    }
+
+    #[test]
+    fn a_film_is_written_from_its_tiles_with_the_bytes_of_its_row_major_state() {
+        let film = ragged_film();
+        let identity = plain_identity();
         let ranges: Vec<Range<u32>> = std::iter::once(3..9).collect();
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("film.exr");
@@ -560,5 +624,18 @@ mod tests {
         assert_eq!(read, state);
         assert_eq!(read.mean(), film.mean());
         assert_eq!(read.dropped, 2);
+    }
+
+    #[test]
+    fn the_checksum_computed_beside_the_encoding_lands_in_the_header() {
+        let film = ragged_film();
+        let identity = plain_identity();
+        let state = FilmState::of_film(&film, identity, std::iter::once(0..4).collect());
+        let bytes = state.to_exr_bytes().expect("encodes");
+        let line = format!("\nchecksum={}\n", checksum(&state, &state.record()));
+        let found = bytes.windows(line.len()).filter(|w| *w == line.as_bytes());
+        assert_eq!(found.count(), 1, "the digest is in the header once");
+        let placeholder = CHECKSUM_PLACEHOLDER.as_bytes();
+        assert!(!bytes.windows(placeholder.len()).any(|w| w == placeholder));
     }
 }
