@@ -425,24 +425,21 @@ const HEADER_SEARCH_BYTES: u64 = 1 << 20;
 
 /// Encodes the EXR file of `pixels` and `record` into `out`. The channels are computed
 /// scan line by scan line as the encoder asks for them ([`LazyChannel`]). The checksum is
-/// computed on a thread of its own meanwhile and written into the header afterwards: on a
+/// computed beside it meanwhile (`rayon::join`) and written into the header afterwards: on a
 /// CPU without SHA instructions it took about as long as the rest of a 1080p file's write,
 /// and beside it the whole command ran 0.93× as long on two cores (BENCHMARKS.md, "Session
 /// 22"). The bytes are those of a file whose header had the checksum from the start.
 fn encode(
     pixels: &impl PixelSums,
     record: &FilmRecord<'_>,
-    out: &mut (impl Read + Write + Seek),
+    out: &mut (impl Read + Write + Seek + Send),
 ) -> Result<()> {
-    std::thread::scope(|scope| {
-        let digest = scope.spawn(|| checksum(pixels, record));
-        let encoded = encode_with_placeholder(pixels, record, &mut *out);
-        let digest = digest
-            .join()
-            .map_err(|_| anyhow!("the checksum thread stopped unexpectedly"))?;
-        encoded?;
-        fill_in_checksum(out, &digest)
-    })
+    let (encoded, digest) = rayon::join(
+        || encode_with_placeholder(pixels, record, &mut *out),
+        || checksum(pixels, record),
+    );
+    encoded?;
+    fill_in_checksum(out, &digest)
 }
 
 /// Overwrites [`CHECKSUM_PLACEHOLDER`] in the header of the EXR file in `out` with
@@ -467,7 +464,6 @@ fn fill_in_checksum(out: &mut (impl Read + Write + Seek), digest: &str) -> Resul
         .ok_or_else(|| anyhow!("the EXR header has no checksum line to fill in"))?;
     out.seek(SeekFrom::Start((at + "\nchecksum=".len()) as u64))?;
     out.write_all(digest.as_bytes())?;
-    out.seek(SeekFrom::End(0))?;
     Ok(())
 }
 

@@ -694,17 +694,14 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
 
     let image = run.film.mean();
     let png = out.with_extension("png");
-    // The PNG is encoded on a thread of its own while the EXR is: the EXR's checksum and
+    // The PNG is encoded beside the EXR (`rayon::join`): the EXR's checksum and
     // channel extraction keep one thread busy, and the PNG's deflate would follow them.
     let write_start = std::time::Instant::now();
-    std::thread::scope(|scope| {
-        let png_writer = scope.spawn(|| image.write_png(&png));
-        let exr = write_film(&run.film, &identity, std::slice::from_ref(&run.held), &out);
-        let png = png_writer
-            .join()
-            .map_err(|_| anyhow::anyhow!("the PNG writer stopped unexpectedly"))?;
-        exr.and(png)
-    })?;
+    let (exr_written, png_written) = rayon::join(
+        || write_film(&run.film, &identity, std::slice::from_ref(&run.held), &out),
+        || image.write_png(&png),
+    );
+    exr_written.and(png_written)?;
     let write_seconds = write_start.elapsed().as_secs_f64();
     let left_out = wavepath::features::left_out(&prepared.world, &settings);
     if args.profile {

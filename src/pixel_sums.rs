@@ -59,16 +59,8 @@ impl PixelSums for Film {
         self.height
     }
 
-    /// The film's tiles are the grid [`wavepath_stages::film::tiles`] cuts, row by row, so
-    /// the tile holding a pixel follows from its coordinates.
     fn pixel(&self, x: u32, y: u32) -> PixelSum<'_> {
-        let side = self.tile_side();
-        let tiles_per_row = self.width.div_ceil(side);
-        let tile = &self.tiles[((y / side) * tiles_per_row + x / side) as usize];
-        debug_assert!(
-            (tile.tile.x0..tile.tile.x0 + tile.tile.width).contains(&x)
-                && (tile.tile.y0..tile.tile.y0 + tile.tile.height).contains(&y)
-        );
+        let tile = self.tile_at(x, y);
         let i = ((y - tile.tile.y0) * tile.tile.width + (x - tile.tile.x0)) as usize;
         tile_pixel(tile, i)
     }
@@ -76,13 +68,10 @@ impl PixelSums for Film {
     /// Tile by tile along the row: finding each pixel's tile anew took two integer
     /// divisions per pixel and channel, a fifth of a 1080p file's write time in `perf`.
     fn for_each_in_row(&self, y: u32, x0: u32, count: u32, mut visit: impl FnMut(PixelSum<'_>)) {
-        let side = self.tile_side();
-        let tiles_per_row = self.width.div_ceil(side);
-        let row_of_tiles = (y / side) * tiles_per_row;
         let end = x0 + count;
         let mut x = x0;
         while x < end {
-            let tile = &self.tiles[(row_of_tiles + x / side) as usize];
+            let tile = self.tile_at(x, y);
             let (tx0, width) = (tile.tile.x0, tile.tile.width);
             let row_start = ((y - tile.tile.y0) * width) as usize;
             let run_end = end.min(tx0 + width);
@@ -91,6 +80,21 @@ impl PixelSums for Film {
             }
             x = run_end;
         }
+    }
+}
+
+impl Film {
+    /// The tile holding pixel (`x`, `y`): the film's tiles are the grid
+    /// [`wavepath_stages::film::tiles`] cuts, row by row, so it follows from the coordinates.
+    fn tile_at(&self, x: u32, y: u32) -> &FilmTile {
+        let side = self.tile_side();
+        let tiles_per_row = self.width.div_ceil(side);
+        let tile = &self.tiles[((y / side) * tiles_per_row + x / side) as usize];
+        debug_assert!(
+            (tile.tile.x0..tile.tile.x0 + tile.tile.width).contains(&x)
+                && (tile.tile.y0..tile.tile.y0 + tile.tile.height).contains(&y)
+        );
+        tile
     }
 }
 
