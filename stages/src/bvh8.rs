@@ -5,8 +5,9 @@
 //! It is built by collapsing obvhs's binary BVH (PLOC with reinsertion), the way Embree and
 //! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
 //! nodes below it until it has eight children, and each leaf of the binary BVH (at most
-//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH collapse) becomes one packet, or two
-//! for more than four triangles ([`collapse`], on every core). A million-triangle mesh's
+//! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH rule but without obvhs rewriting the
+//! tree, [`binary_tree`]) becomes one packet, or two for more than four triangles
+//! ([`collapse`], on every core; [`Bvh8::build`] runs it all). A million-triangle mesh's
 //! leaves hold 2.8 triangles on average: in 4-lane packets of 160 bytes rather than 8-lane
 //! ones of 320 they take half the memory (Embree's BVH8 has 4-wide triangle blocks for the
 //! same reason). Only one packet width is compiled: with both, every specialised kernel's
@@ -30,6 +31,8 @@
 //! that the exact ray meets, and the leaves' test is watertight: no ray slips through a
 //! closed mesh (`tests/watertight.rs`).
 
+mod binary_tree;
+mod build;
 mod closest;
 mod collapse;
 mod in_turn;
@@ -411,8 +414,28 @@ mod tests {
 
     /// The soup's triangles in their input order and obvhs's binary BVH over them.
     pub(super) fn soup_bvh2(count: usize, seed: u64) -> (Bvh2, Vec<Triangle>) {
+        let triangles = soup_triangles(count, seed);
+        let mut time = std::time::Duration::ZERO;
+        let bvh2 = build_bvh2(&triangles, BvhBuildParams::medium_build(), &mut time);
+        (bvh2, triangles)
+    }
+
+    /// A node's boxes (as bits) and children.
+    pub(super) type NodeBits = ([[u32; 8]; 6], [ChildRef; 8]);
+
+    /// Every node's boxes and children, and every packet's first triangle and count: what
+    /// two collapses must agree on.
+    pub(super) fn layout(bvh: &Bvh8) -> (Vec<NodeBits>, Vec<(u32, u32)>) {
+        let nodes = bvh.nodes.iter();
+        let nodes = nodes.map(|n| (n.bounds.map(|b| b.to_array().map(f32::to_bits)), n.children));
+        let packets = bvh.packets.iter().map(|p| (p.first, p.count));
+        (nodes.collect(), packets.collect())
+    }
+
+    /// A soup of `count` small random triangles in [-1, 1]³.
+    pub(super) fn soup_triangles(count: usize, seed: u64) -> Vec<Triangle> {
         let mut s = seed;
-        let triangles: Vec<Triangle> = (0..count)
+        (0..count)
             .map(|_| {
                 let c = Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
                 let mut v = || c + 0.1 * Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
@@ -422,10 +445,7 @@ mod tests {
                     v2: v(),
                 }
             })
-            .collect();
-        let mut time = std::time::Duration::ZERO;
-        let bvh2 = build_bvh2(&triangles, BvhBuildParams::medium_build(), &mut time);
-        (bvh2, triangles)
+            .collect()
     }
 
     #[test]

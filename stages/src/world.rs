@@ -255,8 +255,7 @@ impl World {
         };
         let (accel, order) = match kind {
             BvhKind::Bvh8 => {
-                let binary = build_bvh2(&padded, params, &mut core);
-                let (bvh, order) = Bvh8::from_bvh2(&binary, &tris);
+                let (bvh, order) = Bvh8::build(&padded, &tris, &params);
                 (Accel::Bvh8(bvh), order)
             }
             BvhKind::Cwbvh => {
@@ -539,9 +538,7 @@ fn shadow_tree(
     }
     let subset: Vec<Triangle> = kept.iter().map(|&i| triangles[i as usize]).collect();
     let padded: Vec<PaddedTriangle> = subset.iter().map(PaddedTriangle).collect();
-    let mut core = Duration::ZERO;
-    let binary = build_bvh2(&padded, params, &mut core);
-    let (bvh, _) = Bvh8::from_bvh2(&binary, &subset);
+    let (bvh, _) = Bvh8::build(&padded, &subset, &params);
     ShadowTree::Occluders(bvh, triangles.len() - kept.len())
 }
 

@@ -1,8 +1,11 @@
 //! Collapsing obvhs's binary BVH into [`Bvh8`], on every core.
 //!
 //! Each wide node takes the largest-area inner nodes below it until it has eight children,
-//! and each leaf of the binary BVH (at most [`LEAF_TRIANGLES`] triangles, chosen by obvhs's
-//! SAH collapse) becomes one packet, or two for more than four triangles.
+//! and each leaf (at most [`LEAF_TRIANGLES`] triangles: the binary tree's own, or the nodes
+//! that obvhs's SAH rule would make leaves, [`super::binary_tree`]) becomes one packet, or
+//! two for more than four triangles. Merging every subtree of at most eight triangles
+//! instead of following the SAH was 4-10 % slower: it puts far-apart triangles (two walls of
+//! a room) under one large box that most rays enter.
 //!
 //! The wide nodes of the top levels are made first, one at a time; the subtrees below them
 //! (at least [`PARALLEL_SUBTREES`] where the tree has them) are then collapsed in parallel,
@@ -15,6 +18,7 @@
 //! result does not depend on the number of threads: the subtrees and their places are fixed
 //! before the parallel passes.
 
+use super::binary_tree::BinaryTree;
 use super::{Bvh8, ChildRef, LEAF, LEAF_TRIANGLES, Node, PACKET_TRIANGLES, TWO_PACKETS};
 use crate::prefetch::WORTH_ABOVE_BYTES;
 use crate::triangle_packet::TrianglePacket;
@@ -69,32 +73,48 @@ impl Bvh8 {
     /// Returns it and the order in which the world must store its triangles: the BVH's
     /// triangle `i` is input triangle `order[i]`.
     pub fn from_bvh2(bvh2: &Bvh2, triangles: &[Triangle]) -> (Self, Vec<u32>) {
-        let (bvh, order, _) = Self::collapse(bvh2, triangles);
+        let (bvh, order, _) = Self::collapse(&BinaryTree::with_its_leaves(bvh2), triangles);
         (bvh, order)
     }
 
-    /// [`Self::from_bvh2`], and how many subtrees were collapsed in parallel.
-    fn collapse(bvh2: &Bvh2, triangles: &[Triangle]) -> (Self, Vec<u32>, usize) {
+    /// [`Self::from_bvh2`] of `bvh2` as PLOC and reinsertion leave it (one triangle per
+    /// leaf), with its leaves chosen as obvhs's SAH collapse would choose them for
+    /// `traversal_cost` (its `collapse_traversal_cost`) and leaves of up to
+    /// [`LEAF_TRIANGLES`] triangles, without obvhs rewriting the tree ([`binary_tree`]).
+    ///
+    /// [`binary_tree`]: super::binary_tree
+    pub fn from_uncollapsed_bvh2(
+        bvh2: &Bvh2,
+        triangles: &[Triangle],
+        traversal_cost: f32,
+    ) -> (Self, Vec<u32>) {
+        let tree = BinaryTree::with_sah_leaves(bvh2, traversal_cost);
+        let (bvh, order, _) = Self::collapse(&tree, triangles);
+        (bvh, order)
+    }
+
+    /// The collapse of `tree`, and how many subtrees were collapsed in parallel.
+    fn collapse(tree: &BinaryTree, triangles: &[Triangle]) -> (Self, Vec<u32>, usize) {
         let mut nodes = vec![Node::empty()];
         let mut packets = Vec::new();
         let mut order = Vec::new();
-        if bvh2.nodes.is_empty() {
+        if tree.nodes().is_empty() {
             return (Self::assemble(nodes, packets, 0), order, 0);
         }
-        if becomes_leaf(bvh2, 0) {
+        if tree.becomes_leaf(0) {
             // The whole scene is one leaf, under a root with one child.
-            let reference = push_leaf(bvh2, 0, triangles, &mut packets, &mut order);
-            let root = &bvh2.nodes[0].aabb;
+            let reference = push_leaf(tree, 0, triangles, &mut packets, &mut order);
+            let root = &tree.nodes()[0].aabb;
             nodes[0].set_child(0, root.min, root.max, reference);
             return (Self::assemble(nodes, packets, 0), order, 0);
         }
 
         let (subtrees, serial_depth) =
-            top_levels(bvh2, triangles, &mut nodes, &mut packets, &mut order);
+            top_levels(tree, triangles, &mut nodes, &mut packets, &mut order);
         // The subtrees, in parallel: count, place, write.
         let sizes: Vec<Size> = subtrees
             .par_iter()
-            .map(|s| subtree_size(bvh2, s.binary))
+            .map(|s| subtree_size(tree, s.binary))
             .collect();
         // Each subtree's place: where its runs start in the three arrays.
         let (serial_nodes, serial_packets, serial_order) =
@@ -146,7 +166,7 @@ impl Bvh8 {
             .zip(outputs)
             .zip(&sizes)
             .for_each(|((subtree, output), size)| {
-                fill_subtree(bvh2, subtree.binary, triangles, output, size);
+                fill_subtree(tree, subtree.binary, triangles, output, size);
             });
         let parallel = subtrees.len();
         (Self::assemble(nodes, packets, max_depth), order, parallel)
@@ -164,11 +184,11 @@ impl Bvh8 {
     }
 }
 
-/// Makes the top levels' wide nodes of `bvh2`, one at a time, into `nodes` (whose root is
+/// Makes the top levels' wide nodes of `tree`, one at a time, into `nodes` (whose root is
 /// there already) with their leaves, until enough subtrees hang below them; returns those
 /// subtrees and the depth of the deepest node made.
 fn top_levels(
-    bvh2: &Bvh2,
+    tree: &BinaryTree,
     triangles: &[Triangle],
     nodes: &mut Vec<Node>,
     packets: &mut Vec<Packet>,
@@ -180,19 +200,19 @@ fn top_levels(
     for depth in 0.. {
         let expanded: Vec<_> = level
             .iter()
-            .map(|&(binary, wide)| (wide, widest_children(bvh2, binary)))
+            .map(|&(binary, wide)| (wide, widest_children(tree, binary)))
             .collect();
         let inner = expanded
             .iter()
             .flat_map(|(_, (children, len))| &children[..*len]);
-        let inner = inner.filter(|&&c| !becomes_leaf(bvh2, c)).count();
+        let inner = inner.filter(|&&c| !tree.becomes_leaf(c)).count();
         let last = inner >= PARALLEL_SUBTREES || depth + 1 == MAX_SERIAL_LEVELS;
         let mut next = Vec::new();
         for (wide, (children, len)) in expanded {
             for (slot, &child) in children[..len].iter().enumerate() {
-                let aabb = bvh2.nodes[child].aabb;
-                let reference = if becomes_leaf(bvh2, child) {
-                    push_leaf(bvh2, child, triangles, packets, order)
+                let aabb = tree.nodes()[child].aabb;
+                let reference = if tree.becomes_leaf(child) {
+                    push_leaf(tree, child, triangles, packets, order)
                 } else if !last {
                     nodes.push(Node::empty());
                     next.push((child, nodes.len() - 1));
@@ -219,19 +239,12 @@ fn top_levels(
     (subtrees, max_depth)
 }
 
-/// Whether node `n` of `bvh2` becomes one leaf packet: where obvhs's SAH collapse made it a
-/// leaf (at most [`LEAF_TRIANGLES`] triangles). Merging every subtree of at most eight
-/// triangles instead was 4-10 % slower: it puts far-apart triangles (two walls of a room)
-/// under one large box that most rays enter.
-fn becomes_leaf(bvh2: &Bvh2, n: usize) -> bool {
-    bvh2.nodes[n].prim_count > 0
-}
-
 /// Up to eight nodes under inner node `binary` that cover it: its two children, then
 /// repeatedly the largest-area one that is not a leaf replaced by its two children. Returned
 /// in an array with its length rather than in a vector: this runs once per wide node.
-fn widest_children(bvh2: &Bvh2, binary: usize) -> ([usize; 8], usize) {
-    let node = &bvh2.nodes[binary];
+fn widest_children(tree: &BinaryTree, binary: usize) -> ([usize; 8], usize) {
+    let nodes = tree.nodes();
+    let node = &nodes[binary];
     let mut children = [0; 8];
     children[0] = node.first_index as usize;
     children[1] = node.first_index as usize + 1;
@@ -240,10 +253,10 @@ fn widest_children(bvh2: &Bvh2, binary: usize) -> ([usize; 8], usize) {
         let mut widest = None;
         let mut widest_area = 0.0;
         for (i, &c) in children[..len].iter().enumerate() {
-            if becomes_leaf(bvh2, c) {
+            if tree.becomes_leaf(c) {
                 continue;
             }
-            let area = bvh2.nodes[c].aabb.half_area();
+            let area = nodes[c].aabb.half_area();
             // Keeps the last of equal areas, as `Iterator::max_by` does.
             if widest.is_none() || area.total_cmp(&widest_area).is_ge() {
                 widest = Some(i);
@@ -251,7 +264,7 @@ fn widest_children(bvh2: &Bvh2, binary: usize) -> ([usize; 8], usize) {
             }
         }
         let Some(i) = widest else { break };
-        let split = &bvh2.nodes[children[i]];
+        let split = &nodes[children[i]];
         children[i] = split.first_index as usize;
         children[len] = split.first_index as usize + 1;
         len += 1;
@@ -282,57 +295,67 @@ fn packets_for(triangles: usize) -> usize {
     triangles.div_ceil(PACKET_TRIANGLES)
 }
 
-/// Leaf `binary` of `bvh2` packed, its first triangle being triangle `first` in the world's
+/// Leaf `binary` of `tree` packed, its first triangle being triangle `first` in the world's
 /// order, and its triangles' input indices (which go to the order from `first`).
-fn leaf_contents<'a>(
-    bvh2: &'a Bvh2,
+fn leaf_contents(
+    tree: &BinaryTree,
     binary: usize,
     triangles: &[Triangle],
     first: usize,
-) -> (LeafPackets, &'a [u32]) {
-    let node = &bvh2.nodes[binary];
-    debug_assert!(becomes_leaf(bvh2, binary));
-    let start = node.first_index as usize;
-    let indices = &bvh2.primitive_indices[start..start + node.prim_count as usize];
+) -> (LeafPackets, LeafIndices) {
+    let mut indices = [0; LEAF_TRIANGLES];
+    let len = tree.gather(binary, &mut indices);
     let mut members = [Triangle::default(); LEAF_TRIANGLES];
-    for (member, &i) in members.iter_mut().zip(indices) {
+    for (member, &i) in members.iter_mut().zip(&indices[..len]) {
         *member = triangles[i as usize];
     }
-    let members = &members[..indices.len()];
+    let members = &members[..len];
     let mut packets = [Packet::default(); 2];
     for (k, chunk) in members.chunks(PACKET_TRIANGLES).enumerate() {
         packets[k] = Packet::new((first + k * PACKET_TRIANGLES) as u32, chunk);
     }
     let count = packets_for(members.len());
-    (LeafPackets { packets, count }, indices)
+    (LeafPackets { packets, count }, LeafIndices { indices, len })
 }
 
-/// Appends leaf `binary` of `bvh2` to the ends of `packets` and `order`; returns its child
+/// A leaf's triangles' input indices.
+struct LeafIndices {
+    indices: [u32; LEAF_TRIANGLES],
+    len: usize,
+}
+
+impl LeafIndices {
+    fn as_slice(&self) -> &[u32] {
+        &self.indices[..self.len]
+    }
+}
+
+/// Appends leaf `binary` of `tree` to the ends of `packets` and `order`; returns its child
 /// reference.
 fn push_leaf(
-    bvh2: &Bvh2,
+    tree: &BinaryTree,
     binary: usize,
     triangles: &[Triangle],
     packets: &mut Vec<Packet>,
     order: &mut Vec<u32>,
 ) -> ChildRef {
-    let (leaf, indices) = leaf_contents(bvh2, binary, triangles, order.len());
-    order.extend_from_slice(indices);
+    let (leaf, indices) = leaf_contents(tree, binary, triangles, order.len());
+    order.extend_from_slice(indices.as_slice());
     packets.extend_from_slice(leaf.packets());
     leaf.reference(packets.len() - leaf.count)
 }
 
 /// Counts what collapsing the subtree under inner node `binary` produces, without making it.
-fn subtree_size(bvh2: &Bvh2, binary: usize) -> Size {
+fn subtree_size(tree: &BinaryTree, binary: usize) -> Size {
     let mut size = Size::default();
     let mut work = vec![(binary, 0)];
     while let Some((binary, depth)) = work.pop() {
         size.nodes += 1;
         size.depth = size.depth.max(depth);
-        let (children, len) = widest_children(bvh2, binary);
+        let (children, len) = widest_children(tree, binary);
         for &child in &children[..len] {
-            if becomes_leaf(bvh2, child) {
-                let triangles = bvh2.nodes[child].prim_count as usize;
+            if tree.becomes_leaf(child) {
+                let triangles = tree.leaf_triangles(child);
                 size.packets += packets_for(triangles);
                 size.triangles += triangles;
             } else {
@@ -346,18 +369,25 @@ fn subtree_size(bvh2: &Bvh2, binary: usize) -> Size {
 /// Collapses the subtree under inner node `binary` into `out`, whose runs are exactly its
 /// `size` ([`subtree_size`]): packets and order entries contiguously from the start of their
 /// runs, and each node once, numbered in the order it is reached (the root 0).
-fn fill_subtree(bvh2: &Bvh2, binary: usize, triangles: &[Triangle], out: Output, size: &Size) {
+fn fill_subtree(
+    tree: &BinaryTree,
+    binary: usize,
+    triangles: &[Triangle],
+    out: Output,
+    size: &Size,
+) {
     let (mut next_node, mut next_packet, mut next_order) = (1, 0, 0);
     let mut work = vec![(binary, 0)];
     while let Some((binary, wide)) = work.pop() {
         let mut node = Node::empty();
-        let (children, len) = widest_children(bvh2, binary);
+        let (children, len) = widest_children(tree, binary);
         for (slot, &child) in children[..len].iter().enumerate() {
-            let aabb = bvh2.nodes[child].aabb;
-            let reference = if becomes_leaf(bvh2, child) {
+            let aabb = tree.nodes()[child].aabb;
+            let reference = if tree.becomes_leaf(child) {
                 let (leaf, indices) =
-                    leaf_contents(bvh2, child, triangles, out.order_base + next_order);
+                    leaf_contents(tree, child, triangles, out.order_base + next_order);
                 let reference = leaf.reference(out.packet_base + next_packet);
+                let indices = indices.as_slice();
                 out.order[next_order..next_order + indices.len()].copy_from_slice(indices);
                 out.packets[next_packet..next_packet + leaf.count].copy_from_slice(leaf.packets());
                 next_order += indices.len();
@@ -382,19 +412,7 @@ fn fill_subtree(bvh2: &Bvh2, binary: usize, triangles: &[Triangle], out: Output,
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bvh8::tests::soup_bvh2;
-
-    /// A node's boxes (as bits) and children.
-    type NodeBits = ([[u32; 8]; 6], [ChildRef; 8]);
-
-    /// Every node's boxes and children, and every packet's first triangle and count: what
-    /// two collapses must agree on.
-    fn layout(bvh: &Bvh8) -> (Vec<NodeBits>, Vec<(u32, u32)>) {
-        let nodes = bvh.nodes.iter();
-        let nodes = nodes.map(|n| (n.bounds.map(|b| b.to_array().map(f32::to_bits)), n.children));
-        let packets = bvh.packets.iter().map(|p| (p.first, p.count));
-        (nodes.collect(), packets.collect())
-    }
+    use crate::bvh8::tests::{layout, soup_bvh2};
 
     #[test]
     fn the_collapse_does_not_depend_on_the_thread_count() {
@@ -402,7 +420,8 @@ mod tests {
         let on = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
             let pool = pool.expect("a thread pool for the test");
-            let (bvh, order, parallel) = pool.install(|| Bvh8::collapse(&bvh2, &triangles));
+            let tree = BinaryTree::with_its_leaves(&bvh2);
+            let (bvh, order, parallel) = pool.install(|| Bvh8::collapse(&tree, &triangles));
             (layout(&bvh), order, parallel)
         };
         let one = on(1);
@@ -419,7 +438,8 @@ mod tests {
         for count in [1, 2, 9, 40, 3000] {
             let (bvh2, triangles) = soup_bvh2(count, 3);
             let (bvh, order) = Bvh8::from_bvh2(&bvh2, &triangles);
-            if becomes_leaf(&bvh2, 0) {
+            let tree = BinaryTree::with_its_leaves(&bvh2);
+            if tree.becomes_leaf(0) {
                 assert_eq!(
                     bvh.nodes.len(),
                     1,
@@ -427,7 +447,7 @@ mod tests {
                 );
                 continue;
             }
-            let size = subtree_size(&bvh2, 0);
+            let size = subtree_size(&tree, 0);
             assert_eq!(
                 (size.nodes, size.packets, size.triangles),
                 (bvh.nodes.len(), bvh.packets.len(), order.len()),
