@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressFinish, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -14,7 +14,7 @@ use wavepath::converge::{Budget, CSV_HEADER, converge};
 use wavepath::film_file::{FilmIdentity, FilmState, format_ranges, write_film};
 use wavepath::image::Image;
 use wavepath::pipeline::{DEFAULT_BRANCHING, PipelineKind, RenderSettings};
-use wavepath::render::{Overrides, prepare};
+use wavepath::render::{Overrides, Prepared, prepare};
 use wavepath::scene::hash::scene_hash;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
@@ -519,7 +519,7 @@ fn converge_command(args: ConvergeArgs) -> Result<()> {
         threads: args.threads,
         ..Default::default()
     };
-    let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
+    let prepared = prepare_showing_progress(&args.scene, &overrides)?;
     if let Some(reference) = &reference {
         fits_reference(reference, &prepared.world.camera)?;
     }
@@ -600,6 +600,19 @@ fn run(cli: Cli) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// [`prepare`], with a spinner on a terminal's stderr while the scene loads and its BVH is
+/// built (seconds for a million triangles, which would otherwise pass in silence) and the
+/// scene's warnings printed above it.
+fn prepare_showing_progress(scene: &Path, overrides: &Overrides) -> Result<Prepared> {
+    // Cleared however `prepare` ends, an error included.
+    let spinner = ProgressBar::new_spinner().with_finish(ProgressFinish::AndClear);
+    spinner.set_message(format!("loading {} and building its BVH", scene.display()));
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    prepare(scene, overrides, |w| {
+        spinner.suspend(|| eprintln!("warning: {w}"))
+    })
+}
+
 fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let overrides = Overrides {
         spp: args.spp,
@@ -629,7 +642,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         bail!("--checkpoint-every must be a non-negative number of seconds");
     }
     let stop = stop_on_signals()?;
-    let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
+    let prepared = prepare_showing_progress(&args.scene, &overrides)?;
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from(format!("{}.exr", prepared.scene.name)));
@@ -918,7 +931,7 @@ fn rays_command(args: RaysArgs) -> Result<()> {
         bvh: Some(bvh_kind(args.bvh)),
         ..Default::default()
     };
-    let prepared = prepare(&args.scene, &overrides, |w| eprintln!("warning: {w}"))?;
+    let prepared = prepare_showing_progress(&args.scene, &overrides)?;
     let world = &prepared.world;
     let sets = wavepath::raybench::ray_sets(world, args.rays, args.seed)?;
     if let Some(dir) = &args.write_rays {
