@@ -30,6 +30,19 @@ pub(super) struct BinaryTree<'a> {
     leaf_triangles: Vec<AtomicU8>,
 }
 
+/// A wide leaf's triangles' input indices.
+pub(super) struct LeafIndices {
+    indices: [u32; LEAF_TRIANGLES],
+    len: usize,
+}
+
+impl LeafIndices {
+    /// The indices, in the leaf's order.
+    pub(super) fn as_slice(&self) -> &[u32] {
+        &self.indices[..self.len]
+    }
+}
+
 impl<'a> BinaryTree<'a> {
     /// `bvh2` with its own leaves (each of at most [`LEAF_TRIANGLES`] triangles).
     pub(super) fn with_its_leaves(bvh2: &'a Bvh2) -> Self {
@@ -90,14 +103,18 @@ impl<'a> BinaryTree<'a> {
     }
 
     /// The input indices of leaf `n`'s triangles, left subtree first (the order in which
-    /// obvhs's collapse stores them), into `out`; returns how many.
-    pub(super) fn gather(&self, n: usize, out: &mut [u32; LEAF_TRIANGLES]) -> usize {
+    /// obvhs's collapse stores them).
+    pub(super) fn gather(&self, n: usize) -> LeafIndices {
         debug_assert!(self.becomes_leaf(n));
         let nodes = &self.bvh2.nodes;
+        let mut out = LeafIndices {
+            indices: [0; LEAF_TRIANGLES],
+            len: 0,
+        };
         // A subtree of at most eight triangles is at most eight levels deep, and its walk
         // holds at most one pending right child per level.
         let mut pending = [0usize; LEAF_TRIANGLES];
-        let (mut top, mut len) = (1, 0);
+        let mut top = 1;
         pending[0] = n;
         while top > 0 {
             top -= 1;
@@ -105,15 +122,15 @@ impl<'a> BinaryTree<'a> {
             if node.is_leaf() {
                 let start = node.first_index as usize;
                 let indices = &self.bvh2.primitive_indices[start..start + node.prim_count as usize];
-                out[len..len + indices.len()].copy_from_slice(indices);
-                len += indices.len();
+                out.indices[out.len..out.len + indices.len()].copy_from_slice(indices);
+                out.len += indices.len();
             } else {
                 pending[top] = node.first_index as usize + 1;
                 pending[top + 1] = node.first_index as usize;
                 top += 2;
             }
         }
-        len
+        out
     }
 
     /// Decides the subtree under node `n`, its top `levels` levels as parallel tasks;
@@ -208,10 +225,9 @@ mod tests {
         let mut work = vec![0];
         while let Some(n) = work.pop() {
             if tree.becomes_leaf(n) {
-                let mut out = [0; LEAF_TRIANGLES];
-                let len = tree.gather(n, &mut out);
-                assert_eq!(len, tree.leaf_triangles(n));
-                leaves.push(out[..len].to_vec());
+                let leaf = tree.gather(n);
+                assert_eq!(leaf.as_slice().len(), tree.leaf_triangles(n));
+                leaves.push(leaf.as_slice().to_vec());
             } else {
                 let left = tree.nodes()[n].first_index as usize;
                 work.extend([left + 1, left]);

@@ -18,7 +18,7 @@
 //! result does not depend on the number of threads: the subtrees and their places are fixed
 //! before the parallel passes.
 
-use super::binary_tree::BinaryTree;
+use super::binary_tree::{BinaryTree, LeafIndices};
 use super::{Bvh8, ChildRef, LEAF, LEAF_TRIANGLES, Node, PACKET_TRIANGLES, TWO_PACKETS};
 use crate::prefetch::WORTH_ABOVE_BYTES;
 use crate::triangle_packet::TrianglePacket;
@@ -83,7 +83,7 @@ impl Bvh8 {
     /// [`LEAF_TRIANGLES`] triangles, without obvhs rewriting the tree ([`binary_tree`]).
     ///
     /// [`binary_tree`]: super::binary_tree
-    pub fn from_uncollapsed_bvh2(
+    pub(super) fn from_uncollapsed_bvh2(
         bvh2: &Bvh2,
         triangles: &[Triangle],
         traversal_cost: f32,
@@ -303,31 +303,18 @@ fn leaf_contents(
     triangles: &[Triangle],
     first: usize,
 ) -> (LeafPackets, LeafIndices) {
-    let mut indices = [0; LEAF_TRIANGLES];
-    let len = tree.gather(binary, &mut indices);
+    let indices = tree.gather(binary);
     let mut members = [Triangle::default(); LEAF_TRIANGLES];
-    for (member, &i) in members.iter_mut().zip(&indices[..len]) {
+    for (member, &i) in members.iter_mut().zip(indices.as_slice()) {
         *member = triangles[i as usize];
     }
-    let members = &members[..len];
+    let members = &members[..indices.as_slice().len()];
     let mut packets = [Packet::default(); 2];
     for (k, chunk) in members.chunks(PACKET_TRIANGLES).enumerate() {
         packets[k] = Packet::new((first + k * PACKET_TRIANGLES) as u32, chunk);
     }
     let count = packets_for(members.len());
-    (LeafPackets { packets, count }, LeafIndices { indices, len })
-}
-
-/// A leaf's triangles' input indices.
-struct LeafIndices {
-    indices: [u32; LEAF_TRIANGLES],
-    len: usize,
-}
-
-impl LeafIndices {
-    fn as_slice(&self) -> &[u32] {
-        &self.indices[..self.len]
-    }
+    (LeafPackets { packets, count }, indices)
 }
 
 /// Appends leaf `binary` of `tree` to the ends of `packets` and `order`; returns its child
