@@ -13,6 +13,7 @@ pub mod features;
 pub mod film;
 pub mod film_channels;
 pub mod film_file;
+pub mod huge_pages;
 pub mod image;
 pub mod memory;
 pub mod merge;

@@ -20,6 +20,11 @@ use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::world::BvhKind;
 
+/// The system allocator with large blocks on transparent huge pages: a big scene's load and
+/// BVH build take far fewer page faults ([`wavepath::huge_pages`]).
+#[global_allocator]
+static ALLOCATOR: wavepath::huge_pages::HugePageAllocator = wavepath::huge_pages::HugePageAllocator;
+
 /// wavepath: a CPU path tracer whose rays never recurse. Paths live in structure-of-arrays
 /// queues and flow through bulk stage kernels (generate → intersect → shade + NEE →
 /// occlude → Russian-roulette compaction → accumulate).
