@@ -249,6 +249,12 @@ impl World {
                 collapse_traversal_cost: 2.0,
                 // A leaf must fit two packets.
                 max_prims_per_leaf: crate::bvh8::LEAF_TRIANGLES as u32,
+                // PLOC's first three merge rounds (not two) pair each node with the cheaper
+                // of its two neighbours instead of searching six: those rounds see the most
+                // nodes, and the million-triangle builds took 10 % less time (two meshes),
+                // while traversal instructions moved by -1.5 % to +1.8 % over six scenes,
+                // about nothing on average (BENCHMARKS.md, "Session 24").
+                search_depth_threshold: 3,
                 ..BvhBuildParams::fast_build()
             },
             BvhKind::Cwbvh | BvhKind::Binary => BvhBuildParams::medium_build(),
