@@ -15,7 +15,6 @@ use wavepath::film_file::{FilmIdentity, FilmState, format_ranges, write_film};
 use wavepath::image::Image;
 use wavepath::pipeline::{DEFAULT_BRANCHING, PipelineKind, RenderSettings};
 use wavepath::render::{Overrides, Prepared, prepare};
-use wavepath::scene::hash::scene_hash;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::world::BvhKind;
@@ -647,7 +646,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         bail!("--checkpoint-every must be a non-negative number of seconds");
     }
     let stop = stop_on_signals()?;
-    let prepared = prepare_showing_progress(&args.scene, &overrides)?;
+    let mut prepared = prepare_showing_progress(&args.scene, &overrides)?;
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from(format!("{}.exr", prepared.scene.name)));
@@ -669,7 +668,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         fits_reference(reference, &prepared.world.camera)?;
     }
     let identity = FilmIdentity::new(
-        &scene_hash(&prepared.scene.sources)?,
+        &prepared.scene.sources.hash()?,
         &prepared.settings,
         bvh_kind(args.bvh),
         // The flag, not whether the scene got bins: that follows from the scene and the

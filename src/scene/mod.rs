@@ -8,6 +8,7 @@ pub mod obj;
 
 use anyhow::{Context, Result, bail};
 use glam::Vec3;
+use hash::Sources;
 use std::path::{Path, PathBuf};
 use wavepath_stages::camera::Camera;
 use wavepath_stages::environment::{Environment, EnvironmentMap};
@@ -32,8 +33,8 @@ pub struct Scene {
     pub name: String,
     /// Non-fatal problems found while loading, for the user.
     pub warnings: Vec<String>,
-    /// Every file the scene was read from, in reading order ([`hash::scene_hash`]).
-    pub sources: Vec<PathBuf>,
+    /// Every file the scene was read from, in reading order, and their hash.
+    pub sources: Sources,
 }
 
 /// Where the camera is and what it sees.
@@ -89,7 +90,8 @@ fn load_toml(path: &Path) -> Result<Scene> {
     let spp = positive(file.render.spp, "render.spp", path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     let objs: Vec<PathBuf> = file.mesh.iter().map(|m| dir.join(&m.obj)).collect();
-    let mut sources = vec![path.to_path_buf()];
+    let mut sources = Sources::hashed_while_loading();
+    sources.push(path.to_path_buf());
     let mut input = load_meshes(&objs, &mut warnings, &mut sources)?;
     if let Some(env) = &file.environment {
         input.environment = Some(environment(env, dir, path, &mut sources)?);
@@ -121,7 +123,7 @@ fn environment(
     section: &file::EnvironmentSection,
     dir: &Path,
     path: &Path,
-    sources: &mut Vec<PathBuf>,
+    sources: &mut Sources,
 ) -> Result<Environment> {
     match (&section.radiance, &section.file) {
         (Some(r), None) => {
@@ -152,7 +154,7 @@ fn environment(
 
 fn load_bare_obj(path: &Path) -> Result<Scene> {
     let mut warnings = Vec::new();
-    let mut sources = Vec::new();
+    let mut sources = Sources::hashed_while_loading();
     let input = load_meshes(&[path.to_path_buf()], &mut warnings, &mut sources)?;
     let view = framing(&input);
     let side = file::DEFAULT_RESOLUTION as u32;
@@ -172,11 +174,13 @@ fn load_bare_obj(path: &Path) -> Result<Scene> {
 fn load_meshes(
     objs: &[PathBuf],
     warnings: &mut Vec<String>,
-    sources: &mut Vec<PathBuf>,
+    sources: &mut Sources,
 ) -> Result<SceneInput> {
     let mut input = SceneInput::default();
     let mut degenerate = 0;
     for obj in objs {
+        // Named before it is parsed, so that it is hashed meanwhile.
+        sources.push(obj.clone());
         let mesh = obj::load(
             obj,
             input.materials.len() as u32,
@@ -185,7 +189,7 @@ fn load_meshes(
         input.textures.extend(mesh.textures);
         degenerate += mesh.degenerate;
         warnings.extend(mesh.warnings);
-        sources.extend(mesh.sources);
+        mesh.sources.into_iter().for_each(|path| sources.push(path));
         input.triangles.extend(mesh.triangles);
         input.materials.extend(mesh.materials);
     }

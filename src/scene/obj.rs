@@ -27,8 +27,8 @@ pub struct ObjMesh {
     pub degenerate: usize,
     /// Problems that do not stop the render (a missing MTL, say).
     pub warnings: Vec<String>,
-    /// Every file the mesh was read from (the OBJ, its MTL, its textures), in reading
-    /// order: what the scene's hash covers.
+    /// Every file the mesh was read from besides the OBJ itself (its MTL, its textures), in
+    /// reading order: with the OBJ before them, what the scene's hash covers.
     pub sources: Vec<PathBuf>,
 }
 
@@ -69,7 +69,6 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
         bail!("malformed MTL file {problem}");
     }
     let mut mesh = ObjMesh::default();
-    mesh.sources.push(path.to_path_buf());
     mesh.sources.extend(mtl_read.into_inner());
     let loaded = match materials {
         Ok(m) => m,
