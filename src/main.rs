@@ -15,6 +15,7 @@ use wavepath::film_file::{FilmIdentity, FilmState, format_ranges, write_film};
 use wavepath::image::Image;
 use wavepath::pipeline::{DEFAULT_BRANCHING, PipelineKind, RenderSettings};
 use wavepath::render::{Overrides, Prepared, prepare};
+use wavepath::scene::hash::Hashing;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::rng::SamplerKind;
 use wavepath_stages::world::BvhKind;
@@ -638,6 +639,8 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         camera_bins: Some(!args.no_camera_bins),
         shadow_occluders: Some(!args.no_shadow_occluders),
         sampler: Some(sampler_kind(args.sampler)),
+        // The film's identity is written with the scene's hash.
+        hashing: Hashing::WhileLoading,
     };
     if overrides.batch_paths == Some(0) {
         bail!("--batch must be positive");

@@ -3,6 +3,7 @@
 
 use crate::memory::available_memory_bytes;
 use crate::pipeline::{PipelineKind, RenderSettings};
+use crate::scene::hash::Hashing;
 use crate::scene::{self, Scene};
 use anyhow::{Context, Result, anyhow, bail};
 use std::path::Path;
@@ -47,6 +48,8 @@ pub struct Overrides {
     pub camera_bins: Option<bool>,
     /// Whether shadow rays may skip the triangles that cannot block one (default: yes).
     pub shadow_occluders: Option<bool>,
+    /// When the scene's files are hashed (default: only if asked for).
+    pub hashing: Hashing,
 }
 
 /// A scene ready to render.
@@ -95,7 +98,7 @@ fn film_fits(width: u32, height: u32) -> Result<()> {
 /// as soon as loading finds it, so a warning is not lost when a later step fails.
 pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -> Result<Prepared> {
     let start = Instant::now();
-    let scene = scene::load(path)?;
+    let scene = scene::load(path, overrides.hashing)?;
     scene.warnings.iter().for_each(|w| warn(w));
     let width = overrides.width.unwrap_or(scene.width);
     let height = overrides.height.unwrap_or(scene.height);

@@ -38,17 +38,29 @@ fn add_file(hasher: &mut Sha256, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The files a scene is read from, in reading order, and their [`scene_hash`], computed on a
-/// thread of its own from the moment each file is named: hashing the million-triangle OBJ
-/// takes 0.3 s on one core, parsing it about four times as long on the other, so the hash
-/// is ready before the BVH build needs both cores, where computing it after loading added
-/// the 0.3 s to every render's start.
+/// The files a scene is read from, in reading order, and their [`scene_hash`]: with
+/// [`Hashing::WhileLoading`], computed on a thread of its own from the moment each file is
+/// named. Hashing the million-triangle OBJ takes 0.3 s on one core, parsing it about four
+/// times as long on the other, so the hash is ready before the BVH build needs both cores,
+/// where computing it after loading added the 0.3 s to every render's start.
 #[derive(Debug, Default)]
 pub struct Sources {
     paths: Vec<PathBuf>,
-    /// The hashing thread, or `None` when none could be started or the hash was taken:
+    /// The hashing thread, or `None` when none was asked for or could be started, or the
+    /// hash was taken:
     /// [`Sources::hash`] then hashes the files itself.
     hasher: Option<Hasher>,
+}
+
+/// When a scene's files are hashed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Hashing {
+    /// Only when [`Sources::hash`] is called, all at once: for commands that never write
+    /// the hash, which would otherwise spend the core the parse leaves idle re-reading files.
+    #[default]
+    OnRequest,
+    /// On a thread of its own while the scene loads: for commands that write the hash.
+    WhileLoading,
 }
 
 /// A thread hashing the paths it is sent, in the order it gets them.
@@ -59,8 +71,16 @@ struct Hasher {
 }
 
 impl Sources {
+    /// No sources yet, to be hashed as `hashing` says.
+    pub fn new(hashing: Hashing) -> Self {
+        match hashing {
+            Hashing::OnRequest => Self::default(),
+            Hashing::WhileLoading => Self::hashed_while_loading(),
+        }
+    }
+
     /// No sources yet, and a thread waiting to hash them.
-    pub fn hashed_while_loading() -> Self {
+    fn hashed_while_loading() -> Self {
         let (paths, named) = channel::<PathBuf>();
         let thread = std::thread::Builder::new()
             .name("scene-hash".into())
@@ -130,13 +150,13 @@ mod tests {
     }
 
     #[test]
-    fn the_hash_computed_while_loading_is_the_scene_hash_of_the_same_files() {
+    fn hashing_while_loading_or_on_request_gives_the_scene_hash_of_the_same_files() {
         let dir = tempfile::tempdir().expect("temp dir");
         let paths = files(
             dir.path(),
             &["v 0 0 0\n", "newmtl white\n", "", "f 1 2 3\n"],
         );
-        let mut sources = Sources::hashed_while_loading();
+        let mut sources = Sources::new(Hashing::WhileLoading);
         assert!(sources.hasher.is_some(), "the hashing thread starts");
         paths.iter().for_each(|p| sources.push(p.clone()));
         assert_eq!(sources.paths(), &paths[..]);
@@ -144,9 +164,14 @@ mod tests {
         assert_eq!(sources.hash().expect("hashes"), expected);
         // Asked again, the files are hashed again, to the same answer.
         assert_eq!(sources.hash().expect("hashes"), expected);
-        let mut unthreaded = Sources::default();
-        paths.iter().for_each(|p| unthreaded.push(p.clone()));
-        assert_eq!(unthreaded.hash().expect("hashes"), expected);
+        let mut on_request = Sources::new(Hashing::OnRequest);
+        assert!(
+            on_request.hasher.is_none(),
+            "no thread until the hash is asked for"
+        );
+        paths.iter().for_each(|p| on_request.push(p.clone()));
+        assert_eq!(on_request.hash().expect("hashes"), expected);
+        assert_eq!(Hashing::default(), Hashing::OnRequest, "hashing is opt-in");
     }
 
     #[test]

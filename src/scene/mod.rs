@@ -8,7 +8,7 @@ pub mod obj;
 
 use anyhow::{Context, Result, bail};
 use glam::Vec3;
-use hash::Sources;
+use hash::{Hashing, Sources};
 use std::path::{Path, PathBuf};
 use wavepath_stages::camera::Camera;
 use wavepath_stages::environment::{Environment, EnvironmentMap};
@@ -58,19 +58,19 @@ impl Scene {
     }
 }
 
-/// Loads a `.toml` scene file or a bare `.obj`.
-pub fn load(path: &Path) -> Result<Scene> {
+/// Loads a `.toml` scene file or a bare `.obj`, hashing its files as `hashing` says.
+pub fn load(path: &Path, hashing: Hashing) -> Result<Scene> {
     let is_toml = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
     if is_toml {
-        load_toml(path)
+        load_toml(path, hashing)
     } else {
-        load_bare_obj(path)
+        load_bare_obj(path, hashing)
     }
 }
 
-fn load_toml(path: &Path) -> Result<Scene> {
+fn load_toml(path: &Path, hashing: Hashing) -> Result<Scene> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read scene file {}", path.display()))?;
     let (file, unknown) = file::parse(&text)
@@ -90,7 +90,7 @@ fn load_toml(path: &Path) -> Result<Scene> {
     let spp = positive(file.render.spp, "render.spp", path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     let objs: Vec<PathBuf> = file.mesh.iter().map(|m| dir.join(&m.obj)).collect();
-    let mut sources = Sources::hashed_while_loading();
+    let mut sources = Sources::new(hashing);
     sources.push(path.to_path_buf());
     let mut input = load_meshes(&objs, &mut warnings, &mut sources)?;
     if let Some(env) = &file.environment {
@@ -152,9 +152,9 @@ fn environment(
     }
 }
 
-fn load_bare_obj(path: &Path) -> Result<Scene> {
+fn load_bare_obj(path: &Path, hashing: Hashing) -> Result<Scene> {
     let mut warnings = Vec::new();
-    let mut sources = Sources::hashed_while_loading();
+    let mut sources = Sources::new(hashing);
     let input = load_meshes(&[path.to_path_buf()], &mut warnings, &mut sources)?;
     let view = framing(&input);
     let side = file::DEFAULT_RESOLUTION as u32;
