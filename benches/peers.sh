@@ -9,6 +9,9 @@
 # usage: benches/peers.sh [rounds] [spp] [threads]
 # On a noisy machine, fewer configurations per round keep each wavepath run closer in time
 # to the Mitsuba run it is divided by: WAVEPATH_CONFIGS="mis:sobol" MITSUBA_CONFIGS="llvm_ad_rgb:independent".
+# On an AVX-512 machine, MITSUBA_CONFIGS="llvm_ad_rgb:independent llvm_ad_rgb@avx2:independent"
+# also runs Mitsuba as it would run on an AVX2-only CPU (benches/mitsuba_isa.py), and the
+# ratios are printed over each llvm configuration.
 # needs: a venv with mitsuba==3.9.1 at $MITSUBA_PYTHON (default ../.venv-mitsuba/bin/python),
 #        libLLVM 19 (see ../shared/peers/README.md).
 set -euo pipefail
@@ -30,6 +33,12 @@ mitsuba_render() {
   "$py" -c 'import runpy, sys; sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name="__main__"); import drjit; drjit.set_thread_count(2)' \
     "$peers/mitsuba_render.py" "$@"
 }
+# A configuration `llvm_ad_rgb@ISA:SAMPLER` (ISA avx2 or avx512x8) runs the llvm variant
+# compiled for another instruction set than the host's (benches/mitsuba_isa.py).
+mitsuba_render_isa() {
+  local isa=$1; shift
+  "$py" benches/mitsuba_isa.py "$isa" "$peers/mitsuba_render.py" "$@" 2>/dev/null
+}
 relmse() { "$wp" compare "$1" "$ref/reference.exr" --json | python3 -c 'import json,sys; d=json.load(sys.stdin); print(d["all"]["relmse"], d["lit_non_emitter"]["relative_bias"][0], d["all"]["relative_bias"][0])'; }
 # The first llvm run compiles and caches Mitsuba's kernels: do it before timing.
 mitsuba_render "$ref" 16 "$tmp/warm.exr" --variant llvm_ad_rgb --threads "$threads" > /dev/null
@@ -41,7 +50,9 @@ for round in $(seq "$rounds"); do
   done
   for config in ${MITSUBA_CONFIGS:-llvm_ad_rgb:independent llvm_ad_rgb:ldsampler scalar_rgb:independent}; do
     variant=${config%:*}; sampler=${config#*:}
-    s=$(mitsuba_render "$ref" "$spp" "$tmp/mi.exr" --variant "$variant" --sampler "$sampler" --threads "$threads" --seed "$round" | python3 -c 'import json,sys; print(json.load(sys.stdin)["render_s"])')
+    run=(mitsuba_render)
+    if [[ $variant == *@* ]]; then run=(mitsuba_render_isa "${variant#*@}"); fi
+    s=$("${run[@]}" "$ref" "$spp" "$tmp/mi.exr" --variant "${variant%@*}" --sampler "$sampler" --threads "$threads" --seed "$round" | python3 -c 'import json,sys; print(json.load(sys.stdin)["render_s"])')
     echo "mitsuba-$variant-$sampler $round $s $(relmse "$tmp/mi.exr")"
   done
 done | tee "$tmp/runs.txt"
@@ -59,8 +70,7 @@ print(f"{'renderer':<24}{'seconds':>9}{'Mpaths/s':>10}{'relMSE':>11}{'1/(relMSE*
 for name, v in runs.items():
     s = statistics.median(x[0] for x in v); r = statistics.median(x[1] for x in v)
     print(f"{name:<24}{s:>9.3f}{pixels*spp/s/1e6:>10.3f}{r:>11.3e}{1/(r*s):>14.1f}")
-peer = "mitsuba-llvm_ad_rgb-independent"
-if any(peer in r for r in by_round.values()):
+for peer in (n for n in runs if n.startswith("mitsuba-llvm_ad_rgb") and n.endswith("-independent")):
     print(f"\nover {peer} in the same round: paths/s ratio, efficiency ratio, relMSE ratio")
     for name in (n for n in runs if n.startswith("wavepath-")):
         pairs = [(r[peer], r[name]) for r in by_round.values() if peer in r and name in r]
