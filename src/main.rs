@@ -223,7 +223,7 @@ struct RenderArgs {
     bvh: BvhArg,
     /// How paths flow: `wavefront` (batches through bulk stage kernels) or `megakernel`
     /// (each path from camera to end before the next, for A/B: same random numbers, same
-    /// image bits).
+    /// image bits; on the default `--bvh bvh8` only).
     #[arg(long, value_enum, default_value_t = PipelineArg::Wavefront)]
     pipeline: PipelineArg,
     /// Run the general kernels (every feature handled by run-time tests) instead of the

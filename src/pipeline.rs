@@ -296,6 +296,11 @@ pub fn batch_shape(settings: &RenderSettings) -> (u32, u32) {
     (samples, side)
 }
 
+/// Why the per-path loop refuses obvhs's trees ([`wavepath_stages::megakernel::trace_paths`]
+/// traces the BVH8 only).
+pub const MEGAKERNEL_NEEDS_BVH8: &str = "--pipeline megakernel traces wavepath's BVH8 only \
+    (it is the wavefront's A/B on the default tree); drop --bvh or use --pipeline wavefront";
+
 /// Renders `world` with `settings` (samples `first_sample .. first_sample + spp` of every
 /// pixel), calling `on_pass` after every pass.
 pub fn render(
@@ -378,6 +383,9 @@ fn render_samples_with(
     samples: std::ops::Range<u32>,
     on_pass: &mut dyn FnMut(PassProgress, &Film) -> ControlFlow<()>,
 ) -> Result<SampleRun> {
+    if settings.pipeline == PipelineKind::Megakernel && world.bvh8().is_none() {
+        bail!(MEGAKERNEL_NEEDS_BVH8);
+    }
     let samples_start = samples.start;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads.max(1))

@@ -2,7 +2,7 @@
 //! part of `wavepath render` that tests and benchmarks share with the CLI.
 
 use crate::memory::available_memory_bytes;
-use crate::pipeline::{PipelineKind, RenderSettings};
+use crate::pipeline::{MEGAKERNEL_NEEDS_BVH8, PipelineKind, RenderSettings};
 use crate::scene::hash::Hashing;
 use crate::scene::{self, Scene};
 use anyhow::{Context, Result, anyhow, bail};
@@ -121,6 +121,11 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     film_fits(width, height)?;
     if overrides.branching.is_some() && overrides.estimator != Some(EstimatorKind::Branching) {
         bail!("--branching N applies to --estimator branching only");
+    }
+    if overrides.pipeline == Some(PipelineKind::Megakernel)
+        && overrides.bvh.is_some_and(|bvh| bvh != BvhKind::Bvh8)
+    {
+        bail!(MEGAKERNEL_NEEDS_BVH8);
     }
     let camera = scene
         .camera(width, height)

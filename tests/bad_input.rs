@@ -358,9 +358,9 @@ fn environment_sections_that_cannot_be_used() {
 /// budget, branching on the per-path loop, `--branching` for another estimator, a depth
 /// cap for `direct`. Each is an error before the render starts, never an exhausted memory.
 #[test]
-fn impossible_estimator_settings_are_refused() {
+fn impossible_estimator_and_pipeline_settings_are_refused() {
     let case = Case::new(&[]);
-    let refused: [(&[&str], &[&str]); 5] = [
+    let refused: [(&[&str], &[&str]); 7] = [
         (&["--estimator", "branching"], &["--max-depth"]),
         (
             &[
@@ -386,6 +386,14 @@ fn impossible_estimator_settings_are_refused() {
         ),
         (&["--branching", "3"], &["--estimator branching"]),
         (&["--estimator", "direct", "--max-depth", "3"], &["direct"]),
+        (
+            &["--pipeline", "megakernel", "--bvh", "cwbvh"],
+            &["BVH8", "--pipeline wavefront"],
+        ),
+        (
+            &["--pipeline", "megakernel", "--bvh", "binary"],
+            &["BVH8", "--pipeline wavefront"],
+        ),
     ];
     for (flags, expected) in refused {
         let o = case.render("scene.toml", flags);

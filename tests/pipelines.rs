@@ -14,6 +14,7 @@ use wavepath::render::{Overrides, prepare};
 use wavepath_stages::bsdf::kinds;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
+use wavepath_stages::world::BvhKind;
 
 type Sums = Vec<([f64; 3], [f64; 3], u32)>;
 
@@ -164,4 +165,34 @@ fn megakernel_and_general_kernels_match_the_wavefront_with_textures() {
 #[test]
 fn megakernel_matches_the_wavefront_with_a_depth_cap() {
     assert_pipelines_agree(&scene_path("cornell-box/scene.toml"), Some(2));
+}
+
+#[test]
+fn the_per_path_loop_refuses_obvhs_trees_when_prepared_and_when_rendered() {
+    let scene = scene_path("cornell-box/scene.toml");
+    for bvh in [BvhKind::Cwbvh, BvhKind::Binary] {
+        let overrides = Overrides {
+            spp: Some(1),
+            width: Some(8),
+            height: Some(8),
+            bvh: Some(bvh),
+            pipeline: Some(PipelineKind::Megakernel),
+            ..Default::default()
+        };
+        let Err(refused) = prepare(&scene, &overrides, |_| {}) else {
+            panic!("{bvh:?}: the per-path loop was prepared");
+        };
+        assert!(refused.to_string().contains("BVH8"), "{bvh:?}: {refused}");
+        // A caller that sets the pipeline after preparing is refused by the render itself.
+        let wavefront = Overrides {
+            pipeline: Some(PipelineKind::Wavefront),
+            ..overrides
+        };
+        let mut prepared = prepare(&scene, &wavefront, |_| {}).expect("scene loads");
+        prepared.settings.pipeline = PipelineKind::Megakernel;
+        let Err(refused) = render(&prepared.world, &prepared.settings, |_| {}) else {
+            panic!("{bvh:?}: the per-path loop rendered");
+        };
+        assert!(refused.to_string().contains("BVH8"), "{bvh:?}: {refused}");
+    }
 }

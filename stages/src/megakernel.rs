@@ -13,7 +13,7 @@ use crate::features::FeatureSet;
 use crate::generate::{BatchSamples, camera_path};
 use crate::policy::PathPolicy;
 use crate::shade::shade_vertex;
-use crate::world::World;
+use crate::world::{NO_HIT, World};
 use glam::Vec3;
 
 /// What the per-path loop did: the counts the stages report about themselves.
@@ -39,12 +39,29 @@ pub struct PathLoopCounts {
 /// A path here has one continuation: a `policy` that branches is the wavefront's alone (its
 /// children would be summed in another order than the wavefront's, so the bits could not
 /// match); the caller refuses it.
+///
+/// The loop traces the world's BVH8, inlined, and nothing else: with obvhs's traversals
+/// inlined beside it, each of the loop's specialised copies (about 120) held four more
+/// traversals, half of the binary's code and of the release build's time; with them as
+/// calls, the loop kept its registers across those calls and ran 2.7 % slower
+/// (BENCHMARKS.md, "Session 26").
+///
+/// # Panics
+/// If `world` was built with one of obvhs's trees ([`World::bvh8`] is `None`); the caller
+/// refuses that first.
 pub fn trace_paths<E: Estimator, F: FeatureSet>(
     world: &World,
     batch: &BatchSamples,
     policy: &PathPolicy,
     radiance: &mut [Vec3],
 ) -> PathLoopCounts {
+    let Some(bvh) = world.bvh8() else {
+        unreachable!("the per-path loop runs on the BVH8 only, and its caller refuses others")
+    };
+    let closest_hit = |origin, direction| {
+        bvh.closest_hit(origin, direction, f32::INFINITY)
+            .unwrap_or((f32::INFINITY, NO_HIT))
+    };
     let mut counts = PathLoopCounts::default();
     let n = batch.len();
     for (slot, gathered) in radiance.iter_mut().enumerate().take(n) {
@@ -54,9 +71,9 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
         let mut bounce = 0;
         loop {
             let (t, triangle) = if bounce == 0 {
-                world.camera_hit(pixel.0, pixel.1, path.direction)
+                world.camera_hit_through(pixel.0, pixel.1, path.direction, closest_hit)
             } else {
-                world.closest_hit(path.origin, path.direction)
+                closest_hit(path.origin, path.direction)
             };
             counts.closest_rays += 1;
             let depth = policy.depth(bounce);
@@ -74,7 +91,8 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
             }
             if let Some(shadow) = vertex.shadow {
                 counts.shadow_rays += 1;
-                if !world.shadow_blocked(shadow.origin, shadow.direction, shadow.distance) {
+                let (o, d, t) = (shadow.origin, shadow.direction, shadow.distance);
+                if !world.shadow_blocked_through(o, d, t, |o, d, t| bvh.occluded(o, d, t)) {
                     *gathered += shadow.contribution;
                     counts.unblocked += 1;
                 }

@@ -377,6 +377,21 @@ impl World {
     /// ([`crate::watertight`]), so no ray slips between two of them.
     #[inline(always)]
     pub fn closest_hit(&self, origin: Vec3, direction: Vec3) -> (f32, u32) {
+        match &self.accel {
+            Accel::Bvh8(bvh) => bvh
+                .closest_hit(origin, direction, f32::INFINITY)
+                .unwrap_or((f32::INFINITY, NO_HIT)),
+            _ => self.closest_hit_obvhs(origin, direction),
+        }
+    }
+
+    /// [`Self::closest_hit`] through one of obvhs's trees (`--bvh cwbvh|binary`, kept for
+    /// A/B). Out of line, once in the binary: inlined, obvhs's two traversals were copied
+    /// into every specialised per-path kernel (120 of them), for layouts no default render
+    /// uses.
+    #[cold]
+    #[inline(never)]
+    fn closest_hit_obvhs(&self, origin: Vec3, direction: Vec3) -> (f32, u32) {
         let q = || ObvhsQuery::new(&self.triangles, origin, direction, f32::INFINITY);
         let mut hit = RayHit::none();
         let found = match &self.accel {
@@ -434,13 +449,34 @@ impl World {
     /// it has one, else [`Self::closest_hit`].
     #[inline(always)]
     pub fn camera_hit(&self, x: u32, y: u32, direction: Vec3) -> (f32, u32) {
+        self.camera_hit_through(x, y, direction, |o, d| self.closest_hit(o, d))
+    }
+
+    /// [`Self::camera_hit`], with `closest_hit` standing in for [`Self::closest_hit`] where
+    /// the camera bins do not answer.
+    #[inline(always)]
+    pub fn camera_hit_through(
+        &self,
+        x: u32,
+        y: u32,
+        direction: Vec3,
+        closest_hit: impl Fn(Vec3, Vec3) -> (f32, u32),
+    ) -> (f32, u32) {
         match self
             .camera_bins
             .as_ref()
             .and_then(|bins| bins.closest_hit(x, y, direction))
         {
             Some(hit) => hit.unwrap_or((f32::INFINITY, NO_HIT)),
-            None => self.closest_hit(self.camera.origin(), direction),
+            None => closest_hit(self.camera.origin(), direction),
+        }
+    }
+
+    /// The world's BVH8, or `None` when it was built with one of obvhs's trees (`--bvh`).
+    pub fn bvh8(&self) -> Option<&Bvh8> {
+        match &self.accel {
+            Accel::Bvh8(bvh) => Some(bvh),
+            _ => None,
         }
     }
 
@@ -469,6 +505,17 @@ impl World {
     /// `distance`.
     #[inline(always)]
     pub fn occluded(&self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
+        match &self.accel {
+            Accel::Bvh8(bvh) => bvh.occluded(origin, direction, distance),
+            _ => self.occluded_obvhs(origin, direction, distance),
+        }
+    }
+
+    /// [`Self::occluded`] through one of obvhs's trees, out of line for the reason
+    /// [`Self::closest_hit_obvhs`] is.
+    #[cold]
+    #[inline(never)]
+    fn occluded_obvhs(&self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
         let q = || ObvhsQuery::new(&self.triangles, origin, direction, distance);
         match &self.accel {
             Accel::Bvh8(bvh) => bvh.occluded(origin, direction, distance),
@@ -519,8 +566,23 @@ impl World {
     /// [`Self::occluded`] for one shadow ray, as [`Self::shadows_blocked_each`] traces it.
     #[inline(always)]
     pub fn shadow_blocked(&self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
+        self.shadow_blocked_through(origin, direction, distance, |o, d, t| {
+            self.occluded(o, d, t)
+        })
+    }
+
+    /// [`Self::shadow_blocked`], with `occluded` standing in for [`Self::occluded`] where
+    /// shadow rays trace the whole scene.
+    #[inline(always)]
+    pub fn shadow_blocked_through(
+        &self,
+        origin: Vec3,
+        direction: Vec3,
+        distance: f32,
+        occluded: impl Fn(Vec3, Vec3, f32) -> bool,
+    ) -> bool {
         match &self.shadow_tree {
-            ShadowTree::Whole(_) => self.occluded(origin, direction, distance),
+            ShadowTree::Whole(_) => occluded(origin, direction, distance),
             ShadowTree::Occluders(bvh, _) => bvh.occluded(origin, direction, distance),
             ShadowTree::Nothing => false,
         }
