@@ -41,7 +41,7 @@ pub struct PathLoopCounts {
 /// match); the caller refuses it.
 ///
 /// The loop traces the world's BVH8, inlined, and nothing else: with obvhs's traversals
-/// inlined beside it, each of the loop's specialised copies (about 120) held four more
+/// inlined beside it, each of the loop's specialised copies (about 120) held six more
 /// traversals, half of the binary's code and of the release build's time; with them as
 /// calls, the loop kept its registers across those calls and ran 2.7 % slower
 /// (BENCHMARKS.md, "Session 26").
