@@ -31,7 +31,7 @@ use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch
 use wavepath_stages::film::FilmTile;
 use wavepath_stages::generate::{BatchSamples, generate};
 use wavepath_stages::intersect::{intersect, intersect_camera};
-use wavepath_stages::megakernel::trace_paths;
+use wavepath_stages::megakernel::{finish_paths, trace_paths};
 use wavepath_stages::occlude::occlude;
 use wavepath_stages::policy::{MAX_BRANCH_LEAVES, PathPolicy};
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
@@ -532,8 +532,17 @@ impl<E: Estimator> Specialized for WithEstimator<'_, E> {
     }
 }
 
+/// A batch's paths go on through the per-path loop ([`finish_paths`]) once this few are
+/// left: a wave costs every stage a call whatever its size, and on the glossy box, whose
+/// batches end in long specular chains, waves of at most 7 paths held 2.6 % of the
+/// vertices and took 10.7 % of the time, waves of 8 to 127 another 7 % for 3.3 %. Handing
+/// over at 32 paths made it 1.028× as fast, at 128 1.038×, at 512 1.036×; the Cornell box
+/// and the big mesh stayed within 1 % (BENCHMARKS.md, "Session 26").
+pub const TAIL_PATHS: usize = 128;
+
 /// Runs one batch (samples `first .. first + samples` of every pixel of `tile`) through
-/// every stage until its last path has ended, then into the film.
+/// every stage until its last path has ended, or until at most [`TAIL_PATHS`] are left and
+/// the per-path loop takes them to their ends, then into the film.
 fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     let camera_samples = b.samples();
     let Batch {
@@ -561,6 +570,14 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     let mut bounce = 0;
     while !paths.is_empty() {
         let traced = paths.len();
+        if bounce > 0 && traced <= TAIL_PATHS && policy.branching <= 1 {
+            let t = Instant::now();
+            let counts = finish_paths::<E, F>(world, policy, paths, bounce, radiance);
+            profile.record(Stage::PathLoop, t, traced, traced);
+            profile.add_path_loop(&counts);
+            paths.clear();
+            break;
+        }
         let t = Instant::now();
         if bounce == 0 {
             intersect_camera(world, &camera_samples, paths, hits);
@@ -595,6 +612,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
         let t = Instant::now();
         let unblocked = occlude(world, shadows, radiance);
         profile.record(Stage::Occlude, t, shaded.shadow_rays, unblocked);
+        profile.unblocked_shadow_rays += unblocked as u64;
         profile.shadow_rays += shaded.shadow_rays as u64;
 
         let t = Instant::now();
@@ -618,11 +636,7 @@ fn loop_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     let profile = &mut b.scratch.profile;
     profile.record(Stage::PathLoop, t, batch, batch);
     profile.peak_paths = 1;
-    profile.closest_rays += counts.closest_rays as u64;
-    profile.shadow_rays += counts.shadow_rays as u64;
-    profile.missed_rays += counts.missed as u64;
-    profile.texture_lookups += counts.texture_lookups as u64;
-    profile.dielectric_events += counts.dielectric_events as u64;
+    profile.add_path_loop(&counts);
 
     let t = Instant::now();
     accumulate(&b.scratch.radiance[..batch], b.first, b.tile);

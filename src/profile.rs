@@ -8,6 +8,7 @@
 use crate::features::LeftOut;
 use serde::Serialize;
 use std::time::Instant;
+use wavepath_stages::megakernel::PathLoopCounts;
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
 
 /// The stages of the pipeline, in the order a wave runs them.
@@ -29,7 +30,9 @@ pub enum Stage {
     Compact,
     /// Film sums.
     Accumulate,
-    /// Everything but the film sums, one path at a time (`--pipeline megakernel` only).
+    /// Everything but the film sums, one path at a time: every path under `--pipeline
+    /// megakernel`, and in the wavefront a batch's last few paths
+    /// ([`crate::pipeline::TAIL_PATHS`]).
     PathLoop,
 }
 
@@ -102,7 +105,9 @@ impl Stage {
             Stage::Accumulate => {
                 V3 + 2 * (3 * std::mem::size_of::<wavepath_stages::exact_sum::ExactSum>() + 24 + 4)
             }
-            // One path's state, kept in registers; the radiance written at its end.
+            // One path's state, kept in registers; the radiance written at its end. (A
+            // wavefront tail's paths also read their state from the queue once and their
+            // radiance so far: not counted.)
             Stage::PathLoop => V3,
         }
     }
@@ -130,6 +135,8 @@ pub struct Profile {
     pub closest_rays: u64,
     /// Shadow rays traced.
     pub shadow_rays: u64,
+    /// Shadow rays that reached their light (by the occlude stage or the per-path loop).
+    pub unblocked_shadow_rays: u64,
     /// Closest-hit rays that hit nothing (left the scene).
     pub missed_rays: u64,
     /// Texture lookups made by the shade stage.
@@ -151,6 +158,16 @@ impl Profile {
         s.nanos += start.elapsed().as_nanos() as u64;
     }
 
+    /// Adds what the per-path loop counted about its rays and events.
+    pub fn add_path_loop(&mut self, counts: &PathLoopCounts) {
+        self.closest_rays += counts.closest_rays as u64;
+        self.shadow_rays += counts.shadow_rays as u64;
+        self.unblocked_shadow_rays += counts.unblocked as u64;
+        self.missed_rays += counts.missed as u64;
+        self.texture_lookups += counts.texture_lookups as u64;
+        self.dielectric_events += counts.dielectric_events as u64;
+    }
+
     /// Rays traced: closest-hit plus shadow rays.
     pub fn rays(&self) -> u64 {
         self.closest_rays + self.shadow_rays
@@ -166,6 +183,7 @@ impl Profile {
         }
         self.closest_rays += other.closest_rays;
         self.shadow_rays += other.shadow_rays;
+        self.unblocked_shadow_rays += other.unblocked_shadow_rays;
         self.missed_rays += other.missed_rays;
         self.texture_lookups += other.texture_lookups;
         self.dielectric_events += other.dielectric_events;
@@ -233,6 +251,7 @@ impl Profile {
             "rays": rays,
             "closest_rays": self.closest_rays,
             "shadow_rays": self.shadow_rays,
+            "unblocked_shadow_rays": self.unblocked_shadow_rays,
             "missed_rays": self.missed_rays,
             "texture_lookups": self.texture_lookups,
             "dielectric_events": self.dielectric_events,

@@ -158,6 +158,7 @@ fn stats_json_lists_stages_and_what_the_scene_left_out() {
         .iter()
         .filter_map(|s| s["name"].as_str())
         .collect();
+    // The batch's last few paths go through the per-path loop (`pipeline::TAIL_PATHS`).
     assert_eq!(
         names,
         [
@@ -166,7 +167,8 @@ fn stats_json_lists_stages_and_what_the_scene_left_out() {
             "shade",
             "occlude",
             "compact",
-            "accumulate"
+            "accumulate",
+            "path loop"
         ]
     );
     for s in stats["stages"].as_array().expect("stages") {

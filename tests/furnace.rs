@@ -20,7 +20,6 @@ mod common;
 
 use common::{furnace_of, inside_camera, inward_cube, inward_icosphere, pooled_mean, render_input};
 use wavepath::pipeline::RenderSettings;
-use wavepath::profile::Stage;
 use wavepath_stages::estimator::{EstimatorKind, LECTURE_P_RR};
 
 const LE: f32 = 0.5;
@@ -220,11 +219,8 @@ fn closed_box_and_sphere_leak_no_ray_and_block_no_shadow_ray() {
                 &settings,
             );
             let p = &out.profile;
-            let (rays, shadow, unblocked) = (
-                p.closest_rays,
-                p.shadow_rays,
-                p.get(Stage::Occlude).items_out,
-            );
+            let (rays, shadow, unblocked) =
+                (p.closest_rays, p.shadow_rays, p.unblocked_shadow_rays);
             let missed = p.missed_rays;
             eprintln!(
                 "{name} {estimator:?}: {rays} rays, {missed} missed; {shadow} shadow rays, {} blocked",

@@ -7,11 +7,13 @@
 //! calls in the same order per path, on the same random numbers, they must produce the
 //! same bits — a test oracle for the stage plumbing (queues, compaction, slots).
 
+use crate::bvh8::Bvh8;
 use crate::escape::escaped_radiance;
 use crate::estimator::Estimator;
 use crate::features::FeatureSet;
 use crate::generate::{BatchSamples, camera_path};
 use crate::policy::PathPolicy;
+use crate::queue::{PathItem, PathQueue};
 use crate::shade::shade_vertex;
 use crate::world::{NO_HIT, World};
 use glam::Vec3;
@@ -58,58 +60,117 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
     let Some(bvh) = world.bvh8() else {
         unreachable!("the per-path loop runs on the BVH8 only, and its caller refuses others")
     };
-    let closest_hit = |origin, direction| {
-        bvh.closest_hit(origin, direction, f32::INFINITY)
-            .unwrap_or((f32::INFINITY, NO_HIT))
-    };
     let mut counts = PathLoopCounts::default();
     let n = batch.len();
     for (slot, gathered) in radiance.iter_mut().enumerate().take(n) {
         let mut path = camera_path(&world.camera, batch, slot);
         *gathered = Vec3::ZERO;
         let pixel = batch.tile.pixel(slot % batch.tile.pixels());
-        let mut bounce = 0;
-        loop {
-            let (t, triangle) = if bounce == 0 {
-                world.camera_hit_through(pixel.0, pixel.1, path.direction, closest_hit)
-            } else {
-                closest_hit(path.origin, path.direction)
-            };
-            counts.closest_rays += 1;
-            let depth = policy.depth(bounce);
-            let vertex = shade_vertex::<E, F>(world, depth, &mut path, gathered, triangle, t);
-            counts.texture_lookups += usize::from(vertex.texture_lookup);
-            counts.dielectric_events += usize::from(vertex.dielectric);
-            if vertex.missed {
-                counts.missed += 1;
-                if F::ENVIRONMENT {
-                    let (d, pdf, throughput) = (path.direction, path.prev_pdf, path.throughput);
-                    if let Some(gained) = escaped_radiance::<E>(world, bounce, d, pdf, throughput) {
-                        *gathered += gained;
-                    }
-                }
-            }
-            if let Some(shadow) = vertex.shadow {
-                counts.shadow_rays += 1;
-                let (o, d, t) = (shadow.origin, shadow.direction, shadow.distance);
-                if !world.shadow_blocked_through(o, d, t, |o, d, t| bvh.occluded(o, d, t)) {
-                    *gathered += shadow.contribution;
-                    counts.unblocked += 1;
-                }
-            }
-            let goes_on = policy.goes_on::<E>(
-                bounce,
-                path.alive,
-                path.prev_pdf,
-                path.key,
-                &mut path.throughput,
-                path.eta_scale,
-            );
-            if !goes_on {
-                break;
-            }
-            bounce += 1;
-        }
+        let hit = world.camera_hit_through(pixel.0, pixel.1, path.direction, |o, d| {
+            closest_hit(bvh, o, d)
+        });
+        follow::<E, F>(world, bvh, policy, &mut path, gathered, 0, hit, &mut counts);
     }
     counts
+}
+
+/// Takes the wavefront's paths `paths` (each before the closest hit of its vertex `bounce`,
+/// with its radiance so far in `radiance[slot]`) to their ends one at a time, as
+/// [`trace_paths`] would have from there: the same calls per path in the same order, so the
+/// film is the same bits as if the wavefront had gone on. The wavefront hands a batch's
+/// last few paths over to this once its waves are too small to pay for a stage call each
+/// (long specular chains: the glossy box's batches end in hundreds of waves of one to
+/// seven paths).
+///
+/// # Panics
+/// As [`trace_paths`], if `world` has no BVH8; and if `bounce` is 0 (camera rays go through
+/// the camera bins, which need the pixel).
+pub fn finish_paths<E: Estimator, F: FeatureSet>(
+    world: &World,
+    policy: &PathPolicy,
+    paths: &PathQueue,
+    bounce: u32,
+    radiance: &mut [Vec3],
+) -> PathLoopCounts {
+    let Some(bvh) = world.bvh8() else {
+        unreachable!("the per-path loop runs on the BVH8 only, and its caller refuses others")
+    };
+    assert!(bounce > 0, "camera rays are the wavefront's");
+    let mut counts = PathLoopCounts::default();
+    for i in 0..paths.len() {
+        let mut path = paths.get(i);
+        let hit = closest_hit(bvh, path.origin, path.direction);
+        let gathered = &mut radiance[path.slot as usize];
+        follow::<E, F>(
+            world,
+            bvh,
+            policy,
+            &mut path,
+            gathered,
+            bounce,
+            hit,
+            &mut counts,
+        );
+    }
+    counts
+}
+
+/// The closest hit through the BVH8, as `World::closest_hit` gives it.
+#[inline(always)]
+fn closest_hit(bvh: &Bvh8, origin: Vec3, direction: Vec3) -> (f32, u32) {
+    bvh.closest_hit(origin, direction, f32::INFINITY)
+        .unwrap_or((f32::INFINITY, NO_HIT))
+}
+
+/// One path from its vertex `bounce`, whose ray's closest hit is `hit`, to its end.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn follow<E: Estimator, F: FeatureSet>(
+    world: &World,
+    bvh: &Bvh8,
+    policy: &PathPolicy,
+    path: &mut PathItem,
+    gathered: &mut Vec3,
+    mut bounce: u32,
+    mut hit: (f32, u32),
+    counts: &mut PathLoopCounts,
+) {
+    loop {
+        let (t, triangle) = hit;
+        counts.closest_rays += 1;
+        let depth = policy.depth(bounce);
+        let vertex = shade_vertex::<E, F>(world, depth, path, gathered, triangle, t);
+        counts.texture_lookups += usize::from(vertex.texture_lookup);
+        counts.dielectric_events += usize::from(vertex.dielectric);
+        if vertex.missed {
+            counts.missed += 1;
+            if F::ENVIRONMENT {
+                let (d, pdf, throughput) = (path.direction, path.prev_pdf, path.throughput);
+                if let Some(gained) = escaped_radiance::<E>(world, bounce, d, pdf, throughput) {
+                    *gathered += gained;
+                }
+            }
+        }
+        if let Some(shadow) = vertex.shadow {
+            counts.shadow_rays += 1;
+            let (o, d, t) = (shadow.origin, shadow.direction, shadow.distance);
+            if !world.shadow_blocked_through(o, d, t, |o, d, t| bvh.occluded(o, d, t)) {
+                *gathered += shadow.contribution;
+                counts.unblocked += 1;
+            }
+        }
+        let goes_on = policy.goes_on::<E>(
+            bounce,
+            path.alive,
+            path.prev_pdf,
+            path.key,
+            &mut path.throughput,
+            path.eta_scale,
+        );
+        if !goes_on {
+            return;
+        }
+        bounce += 1;
+        hit = closest_hit(bvh, path.origin, path.direction);
+    }
 }
