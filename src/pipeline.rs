@@ -535,7 +535,7 @@ impl<E: Estimator> Specialized for WithEstimator<'_, E> {
 /// A batch's paths go on through the per-path loop ([`finish_paths`]) once this few are
 /// left: a wave costs every stage a call whatever its size, and on the glossy box, whose
 /// batches end in long specular chains, waves of at most 7 paths held 2.6 % of the
-/// vertices and took 10.7 % of the time, waves of 8 to 127 another 7 % for 3.3 %. Handing
+/// vertices and took 10.8 % of the time, waves of 8 to 127 another 7 % for 3.3 %. Handing
 /// over at 32 paths made it 1.028× as fast, at 128 1.038×, at 512 1.036×; the Cornell box
 /// and the big mesh stayed within 1 % (BENCHMARKS.md, "Session 26").
 pub const TAIL_PATHS: usize = 128;

@@ -57,21 +57,7 @@ pub fn trace_paths<E: Estimator, F: FeatureSet>(
     policy: &PathPolicy,
     radiance: &mut [Vec3],
 ) -> PathLoopCounts {
-    let Some(bvh) = world.bvh8() else {
-        unreachable!("the per-path loop runs on the BVH8 only, and its caller refuses others")
-    };
-    let mut counts = PathLoopCounts::default();
-    let n = batch.len();
-    for (slot, gathered) in radiance.iter_mut().enumerate().take(n) {
-        let mut path = camera_path(&world.camera, batch, slot);
-        *gathered = Vec3::ZERO;
-        let pixel = batch.tile.pixel(slot % batch.tile.pixels());
-        let hit = world.camera_hit_through(pixel.0, pixel.1, path.direction, |o, d| {
-            closest_hit(bvh, o, d)
-        });
-        follow::<E, F>(world, bvh, policy, &mut path, gathered, 0, hit, &mut counts);
-    }
-    counts
+    run::<E, F>(world, policy, Start::Camera(batch), radiance)
 }
 
 /// Takes the wavefront's paths `paths` (each before the closest hit of its vertex `bounce`,
@@ -92,14 +78,53 @@ pub fn finish_paths<E: Estimator, F: FeatureSet>(
     bounce: u32,
     radiance: &mut [Vec3],
 ) -> PathLoopCounts {
+    assert!(bounce > 0, "camera rays are the wavefront's");
+    run::<E, F>(world, policy, Start::Queue(paths, bounce), radiance)
+}
+
+/// Where the per-path loop's paths come from.
+#[derive(Clone, Copy)]
+enum Start<'a> {
+    /// A batch's camera samples, from their first vertex.
+    Camera(&'a BatchSamples),
+    /// The wavefront's paths, before the closest hit of their vertex `bounce` (> 0).
+    Queue(&'a PathQueue, u32),
+}
+
+/// The per-path loop over the paths `start` names. One function for both starts, out of
+/// line, so that each estimator and feature set compiles the loop once: with the loop
+/// inlined into [`trace_paths`] and [`finish_paths`] alike, the release build took 30 s
+/// longer here (BENCHMARKS.md, "Session 26"); a call per path instead cost the loop 7 %.
+#[inline(never)]
+fn run<E: Estimator, F: FeatureSet>(
+    world: &World,
+    policy: &PathPolicy,
+    start: Start<'_>,
+    radiance: &mut [Vec3],
+) -> PathLoopCounts {
     let Some(bvh) = world.bvh8() else {
         unreachable!("the per-path loop runs on the BVH8 only, and its caller refuses others")
     };
-    assert!(bounce > 0, "camera rays are the wavefront's");
     let mut counts = PathLoopCounts::default();
-    for i in 0..paths.len() {
-        let mut path = paths.get(i);
-        let hit = closest_hit(bvh, path.origin, path.direction);
+    let n = match start {
+        Start::Camera(batch) => batch.len(),
+        Start::Queue(paths, _) => paths.len(),
+    };
+    for i in 0..n {
+        let (mut path, bounce, hit) = match start {
+            Start::Camera(batch) => {
+                let path = camera_path(&world.camera, batch, i);
+                radiance[path.slot as usize] = Vec3::ZERO;
+                let (x, y) = batch.tile.pixel(i % batch.tile.pixels());
+                let hit =
+                    world.camera_hit_through(x, y, path.direction, |o, d| closest_hit(bvh, o, d));
+                (path, 0, hit)
+            }
+            Start::Queue(paths, bounce) => {
+                let path = paths.get(i);
+                (path, bounce, closest_hit(bvh, path.origin, path.direction))
+            }
+        };
         let gathered = &mut radiance[path.slot as usize];
         follow::<E, F>(
             world,
