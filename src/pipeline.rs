@@ -570,7 +570,9 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     let mut bounce = 0;
     while !paths.is_empty() {
         let traced = paths.len();
-        if bounce > 0 && traced <= TAIL_PATHS && policy.branching <= 1 {
+        // The per-path loop traces the BVH8 only: obvhs's trees (`--bvh`) keep every wave.
+        let tail = bounce > 0 && policy.branching <= 1 && world.bvh8().is_some();
+        if tail && traced <= TAIL_PATHS {
             let t = Instant::now();
             let counts = finish_paths::<E, F>(world, policy, paths, bounce, radiance);
             profile.record(Stage::PathLoop, t, traced, traced);

@@ -10,6 +10,7 @@ use glam::Vec3;
 use std::path::Path;
 use wavepath::pipeline::{PipelineKind, render};
 use wavepath::procedural::{ObjOptions, icosphere, write_obj};
+use wavepath::profile::Stage;
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::bsdf::kinds;
 use wavepath_stages::estimator::EstimatorKind;
@@ -194,5 +195,34 @@ fn the_per_path_loop_refuses_obvhs_trees_when_prepared_and_when_rendered() {
             panic!("{bvh:?}: the per-path loop rendered");
         };
         assert!(refused.to_string().contains("BVH8"), "{bvh:?}: {refused}");
+    }
+}
+
+#[test]
+fn the_wavefront_ends_batches_in_the_per_path_loop_on_the_bvh8_only() {
+    let scene = scene_path("cornell-box/scene.toml");
+    for bvh in [BvhKind::Bvh8, BvhKind::Cwbvh, BvhKind::Binary] {
+        let overrides = Overrides {
+            spp: Some(2),
+            width: Some(20),
+            height: Some(16),
+            bvh: Some(bvh),
+            ..Default::default()
+        };
+        let prepared = prepare(&scene, &overrides, |_| {}).expect("scene loads");
+        let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
+        assert_eq!(out.paths, 20 * 16 * 2);
+        let handed_over = out.profile.get(Stage::PathLoop).items_in;
+        if bvh == BvhKind::Bvh8 {
+            assert!(
+                handed_over > 0,
+                "the batches' last paths go to the per-path loop"
+            );
+        } else {
+            assert_eq!(
+                handed_over, 0,
+                "{bvh:?}: the per-path loop traces the BVH8 only"
+            );
+        }
     }
 }
