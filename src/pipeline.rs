@@ -567,12 +567,13 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     profile.record(Stage::Generate, t, batch, batch);
     profile.peak_paths = profile.peak_paths.max(batch as u64);
 
+    // The per-path loop follows one continuation and traces the BVH8 only: branching
+    // paths and obvhs's trees (`--bvh`) keep every wave.
+    let tail_allowed = policy.branching <= 1 && world.bvh8().is_some();
     let mut bounce = 0;
     while !paths.is_empty() {
         let traced = paths.len();
-        // The per-path loop traces the BVH8 only: obvhs's trees (`--bvh`) keep every wave.
-        let tail = bounce > 0 && policy.branching <= 1 && world.bvh8().is_some();
-        if tail && traced <= TAIL_PATHS {
+        if tail_allowed && bounce > 0 && traced <= TAIL_PATHS {
             let t = Instant::now();
             let counts = finish_paths::<E, F>(world, policy, paths, bounce, radiance);
             profile.record(Stage::PathLoop, t, traced, traced);

@@ -15,7 +15,7 @@ use crate::generate::{BatchSamples, camera_path};
 use crate::policy::PathPolicy;
 use crate::queue::{PathItem, PathQueue};
 use crate::shade::shade_vertex;
-use crate::world::{NO_HIT, World};
+use crate::world::{World, bvh8_closest_hit as closest_hit};
 use glam::Vec3;
 
 /// What the per-path loop did: the counts the stages report about themselves.
@@ -138,13 +138,6 @@ fn run<E: Estimator, F: FeatureSet>(
         );
     }
     counts
-}
-
-/// The closest hit through the BVH8, as `World::closest_hit` gives it.
-#[inline(always)]
-fn closest_hit(bvh: &Bvh8, origin: Vec3, direction: Vec3) -> (f32, u32) {
-    bvh.closest_hit(origin, direction, f32::INFINITY)
-        .unwrap_or((f32::INFINITY, NO_HIT))
 }
 
 /// One path from its vertex `bounce`, whose ray's closest hit is `hit`, to its end.

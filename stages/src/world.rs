@@ -378,9 +378,7 @@ impl World {
     #[inline(always)]
     pub fn closest_hit(&self, origin: Vec3, direction: Vec3) -> (f32, u32) {
         match &self.accel {
-            Accel::Bvh8(bvh) => bvh
-                .closest_hit(origin, direction, f32::INFINITY)
-                .unwrap_or((f32::INFINITY, NO_HIT)),
+            Accel::Bvh8(bvh) => bvh8_closest_hit(bvh, origin, direction),
             _ => self.closest_hit_obvhs(origin, direction),
         }
     }
@@ -395,11 +393,7 @@ impl World {
         let q = || ObvhsQuery::new(&self.triangles, origin, direction, f32::INFINITY);
         let mut hit = RayHit::none();
         let found = match &self.accel {
-            Accel::Bvh8(bvh) => {
-                return bvh
-                    .closest_hit(origin, direction, f32::INFINITY)
-                    .unwrap_or((f32::INFINITY, NO_HIT));
-            }
+            Accel::Bvh8(bvh) => return bvh8_closest_hit(bvh, origin, direction),
             Accel::Cwbvh(bvh) => {
                 let q = q();
                 bvh.ray_traverse(q.ray, &mut hit, q.test())
@@ -529,6 +523,14 @@ impl World {
             }
         }
     }
+}
+
+/// The closest hit through `bvh` as [`World::closest_hit`] reports it: (distance,
+/// triangle), or (∞, [`NO_HIT`]).
+#[inline(always)]
+pub fn bvh8_closest_hit(bvh: &Bvh8, origin: Vec3, direction: Vec3) -> (f32, u32) {
+    bvh.closest_hit(origin, direction, f32::INFINITY)
+        .unwrap_or((f32::INFINITY, NO_HIT))
 }
 
 impl World {
