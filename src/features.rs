@@ -5,6 +5,7 @@
 use crate::pipeline::RenderSettings;
 use serde::Serialize;
 use wavepath_stages::bsdf::kinds;
+use wavepath_stages::diffuse_shade::DiffuseLanes;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
 use wavepath_stages::world::{ShadowTree, World};
@@ -15,6 +16,13 @@ const _: () = assert!(camera_bins::BLOCK_PIXELS == 8 && camera_bins::MAX_TRIANGL
 
 /// The shade kernel of all-diffuse scenes lit by triangles ([`diffuse_shade`]).
 const DIFFUSE_STAGE: &str = "shade: the whole stage 8 vertices at a time (all-diffuse scenes)";
+
+/// The same kernel for the diffuse vertices of a scene with other materials too.
+const DIFFUSE_VERTICES: &str = "shade: diffuse vertices 8 at a time beside other materials";
+
+/// Why [`DIFFUSE_STAGE`] is left out of a scene whose diffuse vertices are shaded eight at a
+/// time beside its other materials ([`DiffuseLanes::BesideOthers`]).
+const DIFFUSE_APART: &str = "a material that is not diffuse: its diffuse vertices run 8 at a time, the others one at a time";
 
 /// A stage or kernel feature the scene's pipeline does without.
 #[derive(Clone, Debug, Serialize, PartialEq, Eq)]
@@ -87,18 +95,25 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     }
     let uniform_hemisphere = settings.estimator.samples_uniform_hemisphere();
     let mask = scene.kind_mask();
-    match diffuse_shade::why_not(
+    match diffuse_shade::lanes(
         mask,
         scene.smooth,
         scene.environment,
         scene.textures,
         uniform_hemisphere,
     ) {
-        Some(reason) => push(DIFFUSE_STAGE, reason),
-        None => push(
+        DiffuseLanes::All => push(
             "shade: one vertex at a time",
             "every material diffuse, lit by triangles: the whole stage runs 8 vertices at a time",
         ),
+        DiffuseLanes::BesideOthers => push(DIFFUSE_STAGE, DIFFUSE_APART),
+        DiffuseLanes::None(reason) if mask != kinds::LAMBERTIAN => {
+            push(DIFFUSE_STAGE, "a material that is not diffuse");
+            if kinds::has(mask, kinds::LAMBERTIAN) {
+                push(DIFFUSE_VERTICES, reason);
+            }
+        }
+        DiffuseLanes::None(reason) => push(DIFFUSE_STAGE, reason),
     }
     if let Some(reason) = lambertian_bounce::why_not(mask, scene.smooth, uniform_hemisphere) {
         push(lanes_bounce, reason);

@@ -13,6 +13,7 @@ use wavepath::procedural::{ObjOptions, icosphere, write_obj};
 use wavepath::profile::Stage;
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::bsdf::kinds;
+use wavepath_stages::diffuse_shade;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
 use wavepath_stages::world::BvhKind;
@@ -122,6 +123,16 @@ fn megakernel_and_general_kernels_match_the_wavefront_with_glass_and_metal() {
     assert!(kinds::has(features.kinds, kinds::DIELECTRIC));
     assert!(kinds::has(features.kinds, kinds::CONDUCTOR));
     assert_eq!(features.kind_mask(), kinds::ALL);
+    // The specialised wavefront compared above shaded the diffuse vertices in lanes and
+    // the glass and metal ones one at a time.
+    let lanes = diffuse_shade::lanes(
+        features.kind_mask(),
+        features.smooth,
+        features.environment,
+        features.textures,
+        false,
+    );
+    assert_eq!(lanes, diffuse_shade::DiffuseLanes::BesideOthers);
 }
 
 /// The glossy box with its glass sphere smooth-shaded from vertex normals.

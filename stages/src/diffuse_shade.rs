@@ -17,6 +17,12 @@
 //! operation, so the images are bit-identical to the per-path loop's (`tests/pipelines.rs`)
 //! and the shadow rays are queued in the vertices' order (which the branching estimator's
 //! shared radiance slots need).
+//!
+//! In a scene that also holds glass, mirrors, metal or plastic (the glossy Cornell box,
+//! otherwise flat-shaded, untextured and lit by triangles), the general stage lists the
+//! wave's diffuse vertices and hands them here eight at a time ([`shade_listed`], the lanes
+//! then gathering by index), and walks only the others one at a time: shade 1.155× and
+//! the glossy box's render 1.055× faster (BENCHMARKS.md, "Session 27").
 
 use crate::bsdf::{Bsdf, kinds};
 use crate::estimator::Estimator;
@@ -34,45 +40,49 @@ use wide::f32x8;
 
 const LANES: usize = 8;
 
-/// Whether a shade kernel compiled for the BSDF kinds `kinds`, vertex normals or not
-/// (`smooth`), an environment light or not, textures or not, and an estimator that samples
-/// the hemisphere uniformly or not, is this one: every material Lambertian, flat shading,
-/// triangle lights only, no texture, and cosine-weighted continuations.
-pub const fn applies(
-    kinds: u8,
-    smooth: bool,
-    environment: bool,
-    textures: bool,
-    uniform_hemisphere: bool,
-) -> bool {
-    why_not(kinds, smooth, environment, textures, uniform_hemisphere).is_none()
+/// Which vertices a shade stage compiled for a scene's features shades in this kernel's
+/// lanes ([`lanes`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DiffuseLanes {
+    /// Every vertex, straight from the queues ([`shade`]): every material is diffuse.
+    All,
+    /// The diffuse vertices, listed ([`shade_listed`]); the general stage walks the
+    /// vertices of the scene's other materials one at a time.
+    BesideOthers,
+    /// None, for the reason given: the general stage walks every vertex.
+    None(&'static str),
 }
 
-/// Why [`applies`] does not hold for these inputs (`None` where it does), as `--profile`
-/// reports it.
-pub const fn why_not(
+/// Which vertices the shade stage compiled for the BSDF kinds `kinds`, vertex normals or
+/// not (`smooth`), an environment light or not, textures or not, and an estimator that
+/// samples the hemisphere uniformly or not, shades in this kernel's lanes: the diffuse
+/// ones where shading is flat, the lights are triangles, nothing is textured and
+/// continuations are cosine-weighted; all of them if no other material is present.
+pub const fn lanes(
     kinds: u8,
     smooth: bool,
     environment: bool,
     textures: bool,
     uniform_hemisphere: bool,
-) -> Option<&'static str> {
-    if kinds != kinds::LAMBERTIAN {
-        Some("a material that is not diffuse")
+) -> DiffuseLanes {
+    if !kinds::has(kinds, kinds::LAMBERTIAN) {
+        DiffuseLanes::None("no diffuse material")
     } else if environment {
-        Some("an environment light")
+        DiffuseLanes::None("an environment light")
     } else if textures {
-        Some("a textured material")
+        DiffuseLanes::None("a textured material")
     } else if smooth {
-        Some("vertex normals")
+        DiffuseLanes::None("vertex normals")
     } else if uniform_hemisphere {
-        Some("the estimator samples the uniform hemisphere")
+        DiffuseLanes::None("the estimator samples the uniform hemisphere")
+    } else if kinds != kinds::LAMBERTIAN {
+        DiffuseLanes::BesideOthers
     } else {
-        None
+        DiffuseLanes::All
     }
 }
 
-/// [`crate::shade::shade`] for a scene where [`applies`] holds: shades vertex
+/// [`crate::shade::shade`] for a scene whose [`lanes`] are [`DiffuseLanes::All`]: shades vertex
 /// `depth.bounce` of every path in `paths` (whose rays' hits are `hits`), adding emission
 /// to `radiance`, queueing NEE shadow rays into `shadows` and writing the continuations
 /// into `paths`.
@@ -97,10 +107,94 @@ pub fn shade<E: Estimator>(
         {
             world.prefetch_hit(triangle);
         }
-        counts.missed += shade_lanes::<E>(world, depth, paths, hits, start, shadows, radiance);
+        let group = Consecutive {
+            start,
+            live: (n - start).min(LANES),
+        };
+        counts.missed += shade_lanes::<E>(world, depth, paths, hits, group, shadows, radiance);
     }
     counts.shadow_rays = shadows.len();
     counts
+}
+
+/// Shades, as [`shade`] does, the vertices of `paths` whose indices are `listed` (each a
+/// diffuse reflector's, or a miss), eight at a time in the listed order, appending their
+/// shadow rays to `shadows`; returns how many of their rays missed. For scenes where
+/// [`lanes`] are [`DiffuseLanes::BesideOthers`]: the general shade stage hands its diffuse vertices
+/// here and shades the others one at a time.
+pub fn shade_listed<E: Estimator>(
+    world: &World,
+    depth: Depth,
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    listed: &[u32],
+    shadows: &mut ShadowQueue,
+    radiance: &mut [Vec3],
+) -> usize {
+    let mut missed = 0;
+    for (group, next) in listed
+        .chunks(LANES)
+        .zip(listed.chunks(LANES).skip(1).map(Some).chain([None]))
+    {
+        for &i in next.into_iter().flatten() {
+            world.prefetch_hit(hits.triangle[i as usize]);
+        }
+        missed += shade_lanes::<E>(world, depth, paths, hits, Listed(group), shadows, radiance);
+    }
+    missed
+}
+
+/// Which queue entries a group's eight lanes shade.
+trait LaneGroup: Copy {
+    /// How many lanes hold a vertex (1 to 8).
+    fn live(self) -> usize;
+    /// The queue index of lane `lane` (< [`Self::live`]).
+    fn index(self, lane: usize) -> usize;
+    /// `values` at each lane's index; lanes past [`Self::live`] repeat the last live one's.
+    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES];
+}
+
+/// Eight (or, at the queue's end, fewer) consecutive entries from `start`: loaded as one
+/// slice of each array.
+#[derive(Clone, Copy)]
+struct Consecutive {
+    start: usize,
+    live: usize,
+}
+
+impl LaneGroup for Consecutive {
+    #[inline(always)]
+    fn live(self) -> usize {
+        self.live
+    }
+    #[inline(always)]
+    fn index(self, lane: usize) -> usize {
+        self.start + lane
+    }
+    #[inline(always)]
+    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES] {
+        group_of_eight(values, self.start, self.live)
+    }
+}
+
+/// The (1 to 8) entries whose indices are listed.
+#[derive(Clone, Copy)]
+struct Listed<'a>(&'a [u32]);
+
+impl LaneGroup for Listed<'_> {
+    #[inline(always)]
+    fn live(self) -> usize {
+        self.0.len()
+    }
+    #[inline(always)]
+    fn index(self, lane: usize) -> usize {
+        self.0[lane] as usize
+    }
+    #[inline(always)]
+    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES] {
+        let last = self.0.len() - 1;
+        std::array::from_fn(|lane| values[self.0[lane.min(last)] as usize])
+    }
 }
 
 /// The surface a lane that missed computes with: finite, so its lanes stay quiet, and never
@@ -111,28 +205,28 @@ const NOWHERE: Surface = Surface {
     emitter_pdf: 0.0,
 };
 
-/// Shades the up to eight vertices from `start`; returns how many of their rays missed.
+/// Shades the (up to eight) vertices of `group`; returns how many of their rays missed.
 #[inline(always)]
 fn shade_lanes<E: Estimator>(
     world: &World,
     depth: Depth,
     paths: &mut PathQueue,
     hits: &HitQueue,
-    start: usize,
+    group: impl LaneGroup,
     shadows: &mut ShadowQueue,
     radiance: &mut [Vec3],
 ) -> usize {
     let Depth { bounce, last } = depth;
     let d = |which| dim::at_bounce(bounce, which);
-    let live = (paths.len() - start).min(LANES);
-    // Lanes past the queue's end repeat its last path and are not active.
-    let path = |lane: usize| start + lane.min(live - 1);
-    let triangle = group_of_eight(&hits.triangle, start, live);
+    let live = group.live();
+    // Lanes past the group's end repeat its last path and are not active.
+    let path = |lane: usize| group.index(lane.min(live - 1));
+    let triangle = group.gather(&hits.triangle);
     let mut active = 0u32;
     let mut missed = 0;
     for (lane, &triangle) in triangle.iter().enumerate().take(live) {
         if triangle == NO_HIT {
-            paths.alive[start + lane] = false;
+            paths.alive[group.index(lane)] = false;
             missed += 1;
         } else {
             active |= 1 << lane;
@@ -150,8 +244,8 @@ fn shade_lanes<E: Estimator>(
             vertices[lane] = world.vertices(triangle[lane]);
         }
     }
-    let direction = group_of_eight(&paths.direction, start, live);
-    let origin = group_of_eight(&paths.origin, start, live);
+    let direction = group.gather(&paths.direction);
+    let origin = group.gather(&paths.origin);
     let direction = Lanes3::from_fn(|lane| direction[lane]);
     let (point, _) = hit_point(
         Lanes3::from_fn(|lane| vertices[lane][0]),
@@ -160,7 +254,7 @@ fn shade_lanes<E: Estimator>(
         Lanes3::from_fn(|lane| origin[lane]),
         direction,
     );
-    let throughput = group_of_eight(&paths.throughput, start, live);
+    let throughput = group.gather(&paths.throughput);
     let throughput = Lanes3::from_fn(|lane| throughput[lane]);
 
     // Emission seen, towards the emitters' counter-clockwise side. A diffuse reflector
@@ -173,12 +267,12 @@ fn shade_lanes<E: Estimator>(
     let mut reflectance = [Vec3::ZERO; LANES];
     for lane in 0..LANES {
         let material = &world.materials[surface[lane].material as usize];
-        debug_assert!(matches!(material.bsdf, Bsdf::Lambertian { .. }));
+        debug_assert!(!hit(lane) || matches!(material.bsdf, Bsdf::Lambertian { .. }));
         if let Bsdf::Lambertian { reflectance: r } = material.bsdf {
             reflectance[lane] = r;
         }
         if hit(lane) && front & (1 << lane) != 0 && material.is_emissive() {
-            let i = start + lane;
+            let i = group.index(lane);
             let weight = emission_weight::<E>(
                 bounce,
                 paths.prev_pdf[i],
@@ -193,7 +287,7 @@ fn shade_lanes<E: Estimator>(
         }
     }
     let reflectance = Lanes3::from_fn(|lane| reflectance[lane]);
-    let key = group_of_eight(&paths.key, start, live);
+    let key = group.gather(&paths.key);
 
     if E::NEE {
         let lights = &world.lights;
@@ -219,7 +313,7 @@ fn shade_lanes<E: Estimator>(
             throughput,
             light,
             u_point,
-            slot: group_of_eight(&paths.slot, start, live),
+            slot: group.gather(&paths.slot),
         }
         .queue_shadow_rays(
             lights,
@@ -231,7 +325,7 @@ fn shade_lanes<E: Estimator>(
 
     if last {
         for lane in 0..live {
-            paths.alive[start + lane] = false;
+            paths.alive[group.index(lane)] = false;
         }
         return missed;
     }
@@ -258,19 +352,27 @@ mod tests {
     use crate::estimator::{BsdfOnly, Cosine, Mis};
     use crate::features::Features;
     use crate::queue::{PathItem, ShadowItem};
-    use crate::shade::shade_vertex;
+    use crate::shade::shade_queued;
     use crate::test_support::lcg;
     use crate::world::{BvhKind, InputTriangle, Material, SceneInput};
 
     type Diffuse = Features<false, false, false, { kinds::LAMBERTIAN }>;
+    /// Every material kind, flat shading, no environment, no texture: the glossy box's
+    /// kernel.
+    type Mixed = Features<false, false, false, { kinds::ALL }>;
 
     /// A closed box with diffuse walls (one black), a light filling the ceiling facing in,
     /// and a second light of another colour across the middle facing the floor, so that rays
     /// hit emitters from the front and from behind.
     fn world() -> World {
+        world_with(Material::diffuse(Vec3::ZERO, Vec3::ZERO))
+    }
+
+    /// [`world`] with its black wall made of `wall` instead.
+    fn world_with(wall: Material) -> World {
         let materials = vec![
             Material::diffuse(Vec3::new(0.7, 0.6, 0.5), Vec3::ZERO),
-            Material::diffuse(Vec3::ZERO, Vec3::ZERO),
+            wall,
             Material::diffuse(Vec3::splat(0.4), Vec3::new(5.0, 4.0, 3.0)),
             Material::diffuse(Vec3::splat(0.2), Vec3::new(1.0, 9.0, 1.0)),
         ];
@@ -363,7 +465,7 @@ mod tests {
     }
 
     /// The per-path loop's shading of the same queue: paths, shadow rays and radiance.
-    fn scalar<E: Estimator>(
+    fn scalar<E: Estimator, F: crate::features::FeatureSet>(
         world: &World,
         depth: Depth,
         mut paths: PathQueue,
@@ -372,26 +474,15 @@ mod tests {
         let mut radiance = vec![Vec3::splat(0.125); paths.len()];
         let mut shadows = Vec::new();
         for i in 0..paths.len() {
-            let mut path = paths.get(i);
-            let slot = path.slot;
-            let vertex = shade_vertex::<E, Diffuse>(
-                world,
-                depth,
-                &mut path,
-                &mut radiance[slot as usize],
-                hits.triangle[i],
-                hits.t[i],
-            );
-            paths.set(i, path);
-            shadows.extend(vertex.shadow.map(|s| ShadowItem { slot, ..s }));
+            let vertex = shade_queued::<E, F>(world, depth, &mut paths, hits, i, &mut radiance);
+            shadows.extend(vertex.shadow);
         }
         (paths, shadows, radiance)
     }
 
     fn check<E: Estimator>(world: &World, depth: Depth) {
         let (paths, hits) = self::paths(world);
-        let (want_paths, want_shadows, want_radiance) =
-            scalar::<E>(world, depth, paths.clone(), &hits);
+        let want = scalar::<E, Diffuse>(world, depth, paths.clone(), &hits);
         let mut got_paths = paths;
         let mut radiance = vec![Vec3::splat(0.125); got_paths.len()];
         let mut shadows = ShadowQueue::with_capacity(got_paths.len());
@@ -403,15 +494,25 @@ mod tests {
             &mut shadows,
             &mut radiance,
         );
-
         let case = format!("{} at {depth:?}", E::NAME);
         let misses = (0..hits.len())
             .filter(|&i| hits.triangle[i] == NO_HIT)
             .count();
         assert!(misses > 0 && misses < hits.len(), "{case}: {misses} misses");
         assert_eq!(counts.missed, misses, "{case}");
-        assert_eq!(counts.shadow_rays, want_shadows.len(), "{case}");
-        let got_shadows: Vec<ShadowItem> = (0..shadows.len()).map(|i| shadows.get(i)).collect();
+        let got_shadows = (0..shadows.len()).map(|i| shadows.get(i)).collect();
+        assert_same_shading(&case, (got_paths, got_shadows, radiance), want);
+    }
+
+    /// What shading a queue left: its paths, the shadow rays queued, the radiance slots.
+    type Shaded = (PathQueue, Vec<ShadowItem>, Vec<Vec3>);
+
+    /// Asserts that `got` and `want` hold the same bits: every shadow ray (in order), every
+    /// radiance slot, and every live path's ray, throughput and BSDF density.
+    fn assert_same_shading(case: &str, got: Shaded, want: Shaded) {
+        let ((got_paths, got_shadows, got_radiance), (want_paths, want_shadows, want_radiance)) =
+            (got, want);
+        assert_eq!(got_shadows.len(), want_shadows.len(), "{case}");
         for (got, want) in got_shadows.iter().zip(&want_shadows) {
             assert_eq!(got.slot, want.slot, "{case}");
             for (g, w) in [
@@ -423,7 +524,7 @@ mod tests {
             }
             assert_eq!(got.distance.to_bits(), want.distance.to_bits(), "{case}");
         }
-        for (g, w) in radiance.iter().zip(&want_radiance) {
+        for (g, w) in got_radiance.iter().zip(&want_radiance) {
             assert_eq!(bits(*g), bits(*w), "{case}");
         }
         for i in 0..got_paths.len() {
@@ -462,6 +563,85 @@ mod tests {
                 check::<BsdfOnly>(&world, depth);
             }
         }
+    }
+
+    /// Beside another material, the general shade stage hands its diffuse vertices to the
+    /// lanes ([`shade_listed`]) and shades the others one at a time: every path and every
+    /// radiance slot as the per-path loop leaves them, bit for bit, and the same shadow rays
+    /// (queued diffuse vertices first, so compared in a fixed order).
+    #[test]
+    fn beside_a_conductor_the_diffuse_vertices_shade_in_lanes_as_the_per_path_loop() {
+        assert_eq!(
+            lanes(
+                <Mixed as crate::bsdf::KindSet>::KINDS,
+                false,
+                false,
+                false,
+                false
+            ),
+            DiffuseLanes::BesideOthers
+        );
+        let conductor = Material {
+            bsdf: Bsdf::Conductor {
+                reflectance: Vec3::new(0.9, 0.8, 0.6),
+                alpha: 0.3,
+            },
+            emission: Vec3::ZERO,
+            texture: None,
+        };
+        let world = world_with(conductor);
+        let (paths, hits) = self::paths(&world);
+        let on_conductor = (0..hits.len())
+            .filter(|&i| hits.triangle[i] != NO_HIT && !world.is_lambertian(hits.triangle[i]))
+            .count();
+        assert!(on_conductor > 0, "some rays hit the conductor");
+        let key = |s: &ShadowItem| (s.slot, bits(s.origin), bits(s.direction));
+        for bounce in [0, 3] {
+            for last in [false, true] {
+                let depth = Depth { bounce, last };
+                check_mixed::<Mis>(&world, depth, &paths, &hits, key);
+                check_mixed::<Cosine>(&world, depth, &paths, &hits, key);
+                check_mixed::<BsdfOnly>(&world, depth, &paths, &hits, key);
+            }
+        }
+    }
+
+    fn check_mixed<E: Estimator>(
+        world: &World,
+        depth: Depth,
+        paths: &PathQueue,
+        hits: &HitQueue,
+        key: impl Fn(&ShadowItem) -> (u32, [u32; 3], [u32; 3]),
+    ) {
+        let case = format!("{} at {depth:?}", E::NAME);
+        let (want_paths, mut want_shadows, want_radiance) =
+            scalar::<E, Mixed>(world, depth, paths.clone(), hits);
+        let mut got_paths = paths.clone();
+        let mut radiance = vec![Vec3::splat(0.125); got_paths.len()];
+        let mut shadows = ShadowQueue::with_capacity(got_paths.len());
+        let mut escaped = crate::queue::EscapedQueue::with_capacity(got_paths.len());
+        let counts = crate::shade::shade::<E, Mixed>(
+            world,
+            depth,
+            &mut got_paths,
+            hits,
+            &mut shadows,
+            &mut escaped,
+            &mut radiance,
+        );
+        let misses = (0..hits.len())
+            .filter(|&i| hits.triangle[i] == NO_HIT)
+            .count();
+        assert_eq!(counts.missed, misses, "{case}");
+        assert_eq!(counts.shadow_rays, want_shadows.len(), "{case}");
+        let mut got_shadows: Vec<ShadowItem> = (0..shadows.len()).map(|i| shadows.get(i)).collect();
+        got_shadows.sort_by_key(&key);
+        want_shadows.sort_by_key(&key);
+        assert_same_shading(
+            &case,
+            (got_paths, got_shadows, radiance),
+            (want_paths, want_shadows, want_radiance),
+        );
     }
 
     #[test]

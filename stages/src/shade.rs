@@ -24,7 +24,7 @@
 //! on from it.
 
 use crate::bsdf::{Bsdf, BsdfSample, kinds};
-use crate::diffuse_shade;
+use crate::diffuse_shade::{self, DiffuseLanes};
 use crate::estimator::{Estimator, power_heuristic};
 use crate::features::FeatureSet;
 use crate::hit_lanes::{self, HitPoints};
@@ -77,15 +77,23 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     escaped: &mut EscapedQueue,
     radiance: &mut [Vec3],
 ) -> ShadeCounts {
-    if diffuse_shade::applies(
+    let lanes = diffuse_shade::lanes(
         F::KINDS,
         F::SMOOTH,
         F::ENVIRONMENT,
         F::TEXTURES,
         E::UNIFORM_HEMISPHERE,
-    ) {
-        escaped.clear();
-        return diffuse_shade::shade::<E>(world, depth, paths, hits, shadows, radiance);
+    );
+    match lanes {
+        DiffuseLanes::All => {
+            escaped.clear();
+            return diffuse_shade::shade::<E>(world, depth, paths, hits, shadows, radiance);
+        }
+        DiffuseLanes::BesideOthers => {
+            escaped.clear();
+            return shade_diffuse_apart::<E, F>(world, depth, paths, hits, shadows, radiance);
+        }
+        DiffuseLanes::None(_) => {}
     }
     shadows.clear();
     escaped.clear();
@@ -156,6 +164,77 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     }
     counts.shadow_rays = shadows.len();
     counts
+}
+
+/// [`shade`] in a scene whose [`diffuse_shade::lanes`] are [`DiffuseLanes::BesideOthers`]: the diffuse
+/// vertices (and the misses) eight at a time ([`diffuse_shade::shade_listed`]), then the
+/// others one at a time. Their shadow rays are queued in that order, not the vertices':
+/// without the branching estimator (whose `lecture` kernel samples the uniform hemisphere,
+/// so never comes here) no two shadow rays of a wave share a radiance slot, so the order
+/// cannot change the film's bits.
+fn shade_diffuse_apart<E: Estimator, F: FeatureSet>(
+    world: &World,
+    depth: Depth,
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    shadows: &mut ShadowQueue,
+    radiance: &mut [Vec3],
+) -> ShadeCounts {
+    shadows.clear();
+    let n = paths.len();
+    let (mut diffuse, mut others) = (Vec::with_capacity(n), Vec::new());
+    for (i, &triangle) in hits.triangle.iter().enumerate().take(n) {
+        if triangle == NO_HIT || world.is_lambertian(triangle) {
+            diffuse.push(i as u32);
+        } else {
+            others.push(i as u32);
+        }
+    }
+    let mut counts = ShadeCounts {
+        missed: diffuse_shade::shade_listed::<E>(
+            world, depth, paths, hits, &diffuse, shadows, radiance,
+        ),
+        ..ShadeCounts::default()
+    };
+    for (k, &i) in others.iter().enumerate() {
+        if let Some(&ahead) = others.get(k + HIT_LOOKAHEAD) {
+            world.prefetch_hit(hits.triangle[ahead as usize]);
+        }
+        let vertex = shade_queued::<E, F>(world, depth, paths, hits, i as usize, radiance);
+        counts.texture_lookups += usize::from(vertex.texture_lookup);
+        counts.dielectric_events += usize::from(vertex.dielectric);
+        if let Some(shadow) = vertex.shadow {
+            shadows.push(shadow);
+        }
+    }
+    counts.shadow_rays = shadows.len();
+    counts
+}
+
+/// [`shade_vertex`] of path `i` of `paths`, whose ray's hit is `hits`' entry `i`, adding to
+/// its slot of `radiance`; the shadow ray, if any, carries that slot.
+#[inline(always)]
+pub fn shade_queued<E: Estimator, F: FeatureSet>(
+    world: &World,
+    depth: Depth,
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    i: usize,
+    radiance: &mut [Vec3],
+) -> Vertex {
+    let mut path = paths.get(i);
+    let slot = path.slot;
+    let mut vertex = shade_vertex::<E, F>(
+        world,
+        depth,
+        &mut path,
+        &mut radiance[slot as usize],
+        hits.triangle[i],
+        hits.t[i],
+    );
+    paths.set(i, path);
+    vertex.shadow = vertex.shadow.map(|shadow| ShadowItem { slot, ..shadow });
+    vertex
 }
 
 /// What shading one vertex produced besides the updated path.

@@ -351,6 +351,16 @@ impl World {
         })
     }
 
+    /// Whether `triangle`'s material is a diffuse (Lambertian) reflector.
+    #[inline(always)]
+    pub fn is_lambertian(&self, triangle: u32) -> bool {
+        let material = self.surfaces[triangle as usize].material;
+        matches!(
+            self.materials[material as usize].bsdf,
+            crate::bsdf::Bsdf::Lambertian { .. }
+        )
+    }
+
     /// Asks the cache for what shading a hit on `triangle` reads (its vertices and its
     /// surface record), in worlds large enough for that to pay. A hint only.
     #[inline(always)]
