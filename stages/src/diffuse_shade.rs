@@ -132,10 +132,9 @@ pub fn shade_listed<E: Estimator>(
     radiance: &mut [Vec3],
 ) -> usize {
     let mut missed = 0;
-    for (group, next) in listed
-        .chunks(LANES)
-        .zip(listed.chunks(LANES).skip(1).map(Some).chain([None]))
-    {
+    for (k, group) in listed.chunks(LANES).enumerate() {
+        // The next group's triangle records, which a large mesh would miss in the cache.
+        let next = listed.get((k + 1) * LANES..listed.len().min((k + 2) * LANES));
         for &i in next.into_iter().flatten() {
             world.prefetch_hit(hits.triangle[i as usize]);
         }
