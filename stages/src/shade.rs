@@ -214,7 +214,7 @@ fn shade_diffuse_apart<E: Estimator, F: FeatureSet>(
 /// [`shade_vertex`] of path `i` of `paths`, whose ray's hit is `hits`' entry `i`, adding to
 /// its slot of `radiance`; the shadow ray, if any, carries that slot.
 #[inline(always)]
-pub fn shade_queued<E: Estimator, F: FeatureSet>(
+pub(crate) fn shade_queued<E: Estimator, F: FeatureSet>(
     world: &World,
     depth: Depth,
     paths: &mut PathQueue,
