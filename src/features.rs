@@ -22,7 +22,7 @@ const DIFFUSE_VERTICES: &str = "shade: diffuse vertices 8 at a time beside other
 
 /// Why [`DIFFUSE_STAGE`] is left out of a scene whose diffuse vertices are shaded eight at a
 /// time beside its other materials ([`DiffuseLanes::BesideOthers`]).
-const DIFFUSE_APART: &str = "a material that is not diffuse: its diffuse vertices run 8 at a time, the others one at a time";
+const DIFFUSE_APART: &str = "a material that is not diffuse: its diffuse (and glass) vertices run 8 at a time, the others one at a time";
 
 /// A stage or kernel feature the scene's pipeline does without.
 #[derive(Clone, Debug, Serialize, PartialEq, Eq)]

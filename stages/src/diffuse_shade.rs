@@ -21,19 +21,22 @@
 //! In a scene that also holds glass, mirrors, metal or plastic (the glossy Cornell box,
 //! otherwise flat-shaded, untextured and lit by triangles), the general stage lists the
 //! wave's diffuse vertices and hands them here eight at a time ([`shade_listed`], the lanes
-//! then gathering by index), and walks only the others one at a time: shade 1.155× and
-//! the glossy box's render 1.055× faster (BENCHMARKS.md, "Session 27").
+//! then gathering by index), its glass vertices to [`crate::dielectric_shade`], and walks
+//! only the others one at a time: the diffuse lanes made the glossy box's shade stage 1.15×
+//! and its render 1.04–1.06× faster, the glass lanes 1.06× and 1.02× more (BENCHMARKS.md,
+//! "Session 27").
 
 use crate::bsdf::{Bsdf, kinds};
 use crate::estimator::Estimator;
 use crate::hit_lanes::hit_point;
 use crate::lambertian_bounce::BounceLanes;
 use crate::lambertian_nee::NeeLanes;
+use crate::lane_group::{Consecutive, LaneGroup, Listed};
 use crate::lanes3::Lanes3;
 use crate::policy::Depth;
-use crate::queue::{HitQueue, PathQueue, ShadowQueue, group_of_eight};
+use crate::queue::{HitQueue, PathQueue, ShadowQueue};
 use crate::rng::{dim, uniform, uniform2_lanes};
-use crate::shade::{ShadeCounts, emission_weight};
+use crate::shade::{ShadeCounts, add_emission_seen};
 use crate::world::{NO_HIT, Surface, World};
 use glam::Vec3;
 use wide::f32x8;
@@ -143,59 +146,6 @@ pub fn shade_listed<E: Estimator>(
     missed
 }
 
-/// Which queue entries a group's eight lanes shade.
-trait LaneGroup: Copy {
-    /// How many lanes hold a vertex (1 to 8).
-    fn live(self) -> usize;
-    /// The queue index of lane `lane` (< [`Self::live`]).
-    fn index(self, lane: usize) -> usize;
-    /// `values` at each lane's index; lanes past [`Self::live`] repeat the last live one's.
-    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES];
-}
-
-/// Eight (or, at the queue's end, fewer) consecutive entries from `start`: loaded as one
-/// slice of each array.
-#[derive(Clone, Copy)]
-struct Consecutive {
-    start: usize,
-    live: usize,
-}
-
-impl LaneGroup for Consecutive {
-    #[inline(always)]
-    fn live(self) -> usize {
-        self.live
-    }
-    #[inline(always)]
-    fn index(self, lane: usize) -> usize {
-        self.start + lane
-    }
-    #[inline(always)]
-    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES] {
-        group_of_eight(values, self.start, self.live)
-    }
-}
-
-/// The (1 to 8) entries whose indices are listed.
-#[derive(Clone, Copy)]
-struct Listed<'a>(&'a [u32]);
-
-impl LaneGroup for Listed<'_> {
-    #[inline(always)]
-    fn live(self) -> usize {
-        self.0.len()
-    }
-    #[inline(always)]
-    fn index(self, lane: usize) -> usize {
-        self.0[lane] as usize
-    }
-    #[inline(always)]
-    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES] {
-        let last = self.0.len() - 1;
-        std::array::from_fn(|lane| values[self.0[lane.min(last)] as usize])
-    }
-}
-
 /// The surface a lane that missed computes with: finite, so its lanes stay quiet, and never
 /// written back.
 const NOWHERE: Surface = Surface {
@@ -243,6 +193,9 @@ fn shade_lanes<E: Estimator>(
             vertices[lane] = world.vertices(triangle[lane]);
         }
     }
+    // The hit points, written out in each lane kernel rather than shared through a
+    // helper: behind one, the compiler left the lanes' gathers out of line (the shade
+    // stage 11 % slower on the glossy box).
     let direction = group.gather(&paths.direction);
     let origin = group.gather(&paths.origin);
     let direction = Lanes3::from_fn(|lane| direction[lane]);
@@ -271,18 +224,15 @@ fn shade_lanes<E: Estimator>(
             reflectance[lane] = r;
         }
         if hit(lane) && front & (1 << lane) != 0 && material.is_emissive() {
-            let i = group.index(lane);
-            let weight = emission_weight::<E>(
+            add_emission_seen::<E>(
                 bounce,
-                paths.prev_pdf[i],
-                hits.t[i],
-                -paths.direction[i],
+                paths,
+                hits,
+                group.index(lane),
                 &surface[lane],
+                material.emission,
+                radiance,
             );
-            if weight > 0.0 {
-                let slot = paths.slot[i] as usize;
-                radiance[slot] += paths.throughput[i] * material.emission * weight;
-            }
         }
     }
     let reflectance = Lanes3::from_fn(|lane| reflectance[lane]);
@@ -347,137 +297,11 @@ fn shade_lanes<E: Estimator>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::Camera;
     use crate::estimator::{BsdfOnly, Cosine, Mis};
     use crate::features::Features;
-    use crate::queue::{PathItem, ShadowItem};
-    use crate::shade::shade_queued;
-    use crate::test_support::lcg;
-    use crate::world::{BvhKind, InputTriangle, Material, SceneInput};
+    use crate::shade_fixtures::{assert_same_shading, paths, scalar, world};
 
     type Diffuse = Features<false, false, false, { kinds::LAMBERTIAN }>;
-    /// Every material kind, flat shading, no environment, no texture: the glossy box's
-    /// kernel.
-    type Mixed = Features<false, false, false, { kinds::ALL }>;
-
-    /// A closed box with diffuse walls (one black), a light filling the ceiling facing in,
-    /// and a second light of another colour across the middle facing the floor, so that rays
-    /// hit emitters from the front and from behind.
-    fn world() -> World {
-        world_with(Material::diffuse(Vec3::ZERO, Vec3::ZERO))
-    }
-
-    /// [`world`] with its black wall made of `wall` instead.
-    fn world_with(wall: Material) -> World {
-        let materials = vec![
-            Material::diffuse(Vec3::new(0.7, 0.6, 0.5), Vec3::ZERO),
-            wall,
-            Material::diffuse(Vec3::splat(0.4), Vec3::new(5.0, 4.0, 3.0)),
-            Material::diffuse(Vec3::splat(0.2), Vec3::new(1.0, 9.0, 1.0)),
-        ];
-        let corner = |i: usize| {
-            Vec3::new(
-                (i & 1) as f32 * 2.0 - 1.0,
-                (i >> 1 & 1) as f32 * 2.0 - 1.0,
-                (i >> 2 & 1) as f32 * 2.0 - 1.0,
-            )
-        };
-        // Each face as (corners counter-clockwise seen from inside, material).
-        let faces = [
-            ([0, 1, 3, 2], 0),
-            ([4, 6, 7, 5], 0),
-            ([0, 4, 5, 1], 1),
-            ([2, 3, 7, 6], 2),
-            ([0, 2, 6, 4], 0),
-            ([1, 5, 7, 3], 0),
-        ];
-        let mut triangles = Vec::new();
-        for (c, material) in faces {
-            for [a, b, d] in [[c[0], c[1], c[2]], [c[0], c[2], c[3]]] {
-                triangles.push(InputTriangle {
-                    positions: [corner(a), corner(b), corner(d)],
-                    normals: None,
-                    uvs: None,
-                    material,
-                });
-            }
-        }
-        // Inside, parallel to the floor, emitting towards it (-y).
-        triangles.push(InputTriangle {
-            positions: [
-                Vec3::new(-0.9, -0.2, -0.9),
-                Vec3::new(0.9, -0.2, -0.9),
-                Vec3::new(0.0, -0.2, 0.9),
-            ],
-            normals: None,
-            uvs: None,
-            material: 3,
-        });
-        let input = SceneInput {
-            triangles,
-            materials,
-            environment: None,
-            textures: Vec::new(),
-        };
-        let camera = Camera::look_at(Vec3::ZERO, Vec3::Z, Vec3::Y, 60.0, 4, 4).expect("camera");
-        World::build(&input, camera, BvhKind::Bvh8).expect("world")
-    }
-
-    /// 61 paths (a partial last group): most start inside the box, some outside aiming away
-    /// (misses), several share a radiance slot (as the branching estimator's siblings do),
-    /// and some arrive by a delta bounce or as camera rays (`prev_pdf` 0).
-    fn paths(world: &World) -> (PathQueue, HitQueue) {
-        let n = 61;
-        let mut state = 5;
-        let mut paths = PathQueue::with_capacity(n);
-        let mut hits = HitQueue::with_capacity(n);
-        for i in 0..n {
-            let mut r = || lcg(&mut state);
-            let outside = i % 9 == 4;
-            let origin = if outside {
-                Vec3::new(0.0, 0.0, 3.0)
-            } else {
-                Vec3::new(r(), r(), r()) * 0.9
-            };
-            let mut direction = Vec3::new(r(), r(), r()).normalize();
-            if outside {
-                direction.z = direction.z.abs() + 0.1;
-                direction = direction.normalize();
-            }
-            paths.push(PathItem {
-                origin,
-                direction,
-                throughput: Vec3::new(1.0 + r(), 1.5, 0.5 - 0.25 * r()),
-                eta_scale: 1.0,
-                prev_pdf: if i % 4 == 0 { 0.0 } else { 0.5 + r() * 0.4 },
-                key: crate::rng::path_key(3, i as u32, 7),
-                slot: (i / 3) as u32,
-                alive: true,
-            });
-        }
-        crate::intersect::intersect(world, &paths, &mut hits);
-        (paths, hits)
-    }
-
-    fn bits(v: Vec3) -> [u32; 3] {
-        v.to_array().map(f32::to_bits)
-    }
-
-    /// The per-path loop's shading of the same queue: paths, shadow rays and radiance.
-    fn scalar<E: Estimator, F: crate::features::FeatureSet>(
-        world: &World,
-        depth: Depth,
-        mut paths: PathQueue,
-        hits: &HitQueue,
-    ) -> (PathQueue, Vec<ShadowItem>, Vec<Vec3>) {
-        let mut radiance = vec![Vec3::splat(0.125); paths.len()];
-        let mut shadows = Vec::new();
-        for i in 0..paths.len() {
-            let vertex = shade_queued::<E, F>(world, depth, &mut paths, hits, i, &mut radiance);
-            shadows.extend(vertex.shadow);
-        }
-        (paths, shadows, radiance)
-    }
 
     fn check<E: Estimator>(world: &World, depth: Depth) {
         let (paths, hits) = self::paths(world);
@@ -503,49 +327,6 @@ mod tests {
         assert_same_shading(&case, (got_paths, got_shadows, radiance), want);
     }
 
-    /// What shading a queue left: its paths, the shadow rays queued, the radiance slots.
-    type Shaded = (PathQueue, Vec<ShadowItem>, Vec<Vec3>);
-
-    /// Asserts that `got` and `want` hold the same bits: every shadow ray (in order), every
-    /// radiance slot, and every live path's ray, throughput and BSDF density.
-    fn assert_same_shading(case: &str, got: Shaded, want: Shaded) {
-        let ((got_paths, got_shadows, got_radiance), (want_paths, want_shadows, want_radiance)) =
-            (got, want);
-        assert_eq!(got_shadows.len(), want_shadows.len(), "{case}");
-        for (got, want) in got_shadows.iter().zip(&want_shadows) {
-            assert_eq!(got.slot, want.slot, "{case}");
-            for (g, w) in [
-                (got.origin, want.origin),
-                (got.direction, want.direction),
-                (got.contribution, want.contribution),
-            ] {
-                assert_eq!(bits(g), bits(w), "{case}");
-            }
-            assert_eq!(got.distance.to_bits(), want.distance.to_bits(), "{case}");
-        }
-        for (g, w) in got_radiance.iter().zip(&want_radiance) {
-            assert_eq!(bits(*g), bits(*w), "{case}");
-        }
-        for i in 0..got_paths.len() {
-            let (g, w) = (got_paths.get(i), want_paths.get(i));
-            assert_eq!(g.alive, w.alive, "{case}: path {i}");
-            if w.alive {
-                for (a, b) in [
-                    (g.origin, w.origin),
-                    (g.direction, w.direction),
-                    (g.throughput, w.throughput),
-                ] {
-                    assert_eq!(bits(a), bits(b), "{case}: path {i}");
-                }
-                assert_eq!(
-                    g.prev_pdf.to_bits(),
-                    w.prev_pdf.to_bits(),
-                    "{case}: path {i}"
-                );
-            }
-        }
-    }
-
     #[test]
     fn lanes_shade_as_the_per_path_loop_bit_for_bit() {
         let world = world();
@@ -562,85 +343,6 @@ mod tests {
                 check::<BsdfOnly>(&world, depth);
             }
         }
-    }
-
-    /// Beside another material, the general shade stage hands its diffuse vertices to the
-    /// lanes ([`shade_listed`]) and shades the others one at a time: every path and every
-    /// radiance slot as the per-path loop leaves them, bit for bit, and the same shadow rays
-    /// (queued diffuse vertices first, so compared in a fixed order).
-    #[test]
-    fn beside_a_conductor_the_diffuse_vertices_shade_in_lanes_as_the_per_path_loop() {
-        assert_eq!(
-            lanes(
-                <Mixed as crate::bsdf::KindSet>::KINDS,
-                false,
-                false,
-                false,
-                false
-            ),
-            DiffuseLanes::BesideOthers
-        );
-        let conductor = Material {
-            bsdf: Bsdf::Conductor {
-                reflectance: Vec3::new(0.9, 0.8, 0.6),
-                alpha: 0.3,
-            },
-            emission: Vec3::ZERO,
-            texture: None,
-        };
-        let world = world_with(conductor);
-        let (paths, hits) = self::paths(&world);
-        let on_conductor = (0..hits.len())
-            .filter(|&i| hits.triangle[i] != NO_HIT && !world.is_lambertian(hits.triangle[i]))
-            .count();
-        assert!(on_conductor > 0, "some rays hit the conductor");
-        let key = |s: &ShadowItem| (s.slot, bits(s.origin), bits(s.direction));
-        for bounce in [0, 3] {
-            for last in [false, true] {
-                let depth = Depth { bounce, last };
-                check_mixed::<Mis>(&world, depth, &paths, &hits, key);
-                check_mixed::<Cosine>(&world, depth, &paths, &hits, key);
-                check_mixed::<BsdfOnly>(&world, depth, &paths, &hits, key);
-            }
-        }
-    }
-
-    fn check_mixed<E: Estimator>(
-        world: &World,
-        depth: Depth,
-        paths: &PathQueue,
-        hits: &HitQueue,
-        key: impl Fn(&ShadowItem) -> (u32, [u32; 3], [u32; 3]),
-    ) {
-        let case = format!("{} at {depth:?}", E::NAME);
-        let (want_paths, mut want_shadows, want_radiance) =
-            scalar::<E, Mixed>(world, depth, paths.clone(), hits);
-        let mut got_paths = paths.clone();
-        let mut radiance = vec![Vec3::splat(0.125); got_paths.len()];
-        let mut shadows = ShadowQueue::with_capacity(got_paths.len());
-        let mut escaped = crate::queue::EscapedQueue::with_capacity(got_paths.len());
-        let counts = crate::shade::shade::<E, Mixed>(
-            world,
-            depth,
-            &mut got_paths,
-            hits,
-            &mut shadows,
-            &mut escaped,
-            &mut radiance,
-        );
-        let misses = (0..hits.len())
-            .filter(|&i| hits.triangle[i] == NO_HIT)
-            .count();
-        assert_eq!(counts.missed, misses, "{case}");
-        assert_eq!(counts.shadow_rays, want_shadows.len(), "{case}");
-        let mut got_shadows: Vec<ShadowItem> = (0..shadows.len()).map(|i| shadows.get(i)).collect();
-        got_shadows.sort_by_key(&key);
-        want_shadows.sort_by_key(&key);
-        assert_same_shading(
-            &case,
-            (got_paths, got_shadows, radiance),
-            (want_paths, want_shadows, want_radiance),
-        );
     }
 
     #[test]

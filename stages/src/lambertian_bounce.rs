@@ -15,7 +15,9 @@
 //! stage's update of the path) operation for operation, so the paths, and the images, are
 //! bit-identical to the per-path loop's (`tests/pipelines.rs`).
 
-use crate::lanes3::{Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin};
+use crate::lanes3::{
+    Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin, orthonormal_basis,
+};
 use crate::queue::PathQueue;
 use crate::sincos::sin_cos_quarter_lanes;
 use glam::{Vec2, Vec3};
@@ -223,21 +225,9 @@ impl BounceLanes {
         let carries = pdf.simd_gt(zero) & reflectance.max_element().simd_gt(zero);
         let carries = carries.to_bitmask();
 
-        // orthonormal_basis(normal) and the direction in world space.
+        // The direction in world space.
         let normal = self.normal;
-        let sign = one.copysign(normal.z);
-        let a = f32x8::splat(-1.0) / (sign + normal.z);
-        let b = normal.x * normal.y * a;
-        let tangent = Lanes3 {
-            x: one + sign * normal.x * normal.x * a,
-            y: sign * b,
-            z: -sign * normal.x,
-        };
-        let bitangent = Lanes3 {
-            x: b,
-            y: sign + normal.y * normal.y * a,
-            z: -normal.y,
-        };
+        let (tangent, bitangent) = orthonormal_basis(normal);
         let next = tangent.scale(dx) + bitangent.scale(dy) + normal.scale(wi_z);
 
         let point = PointLanes {

@@ -199,6 +199,27 @@ pub fn load_lanes3<const N: usize>(columns: &[[f32; N]; 3], start: usize, live: 
     }
 }
 
+/// [`crate::warp::orthonormal_basis`] lane by lane: a tangent and a bitangent that make a
+/// right-handed frame with each lane's unit `normal` (Duff et al. 2017).
+#[inline(always)]
+pub fn orthonormal_basis(normal: Lanes3) -> (Lanes3, Lanes3) {
+    let one = f32x8::ONE;
+    let sign = one.copysign(normal.z);
+    let a = f32x8::splat(-1.0) / (sign + normal.z);
+    let b = normal.x * normal.y * a;
+    let tangent = Lanes3 {
+        x: one + sign * normal.x * normal.x * a,
+        y: sign * b,
+        z: -sign * normal.x,
+    };
+    let bitangent = Lanes3 {
+        x: b,
+        y: sign + normal.y * normal.y * a,
+        z: -normal.y,
+    };
+    (tangent, bitangent)
+}
+
 /// A surface point's lanes: [`crate::surface::SurfacePoint`] without the barycentrics.
 pub struct PointLanes {
     /// The interpolated positions.

@@ -24,6 +24,7 @@
 //! on from it.
 
 use crate::bsdf::{Bsdf, BsdfSample, kinds};
+use crate::dielectric_shade;
 use crate::diffuse_shade::{self, DiffuseLanes};
 use crate::estimator::{Estimator, power_heuristic};
 use crate::features::FeatureSet;
@@ -168,7 +169,8 @@ pub fn shade<E: Estimator, F: FeatureSet>(
 
 /// [`shade`] in a scene whose [`diffuse_shade::lanes`] are [`DiffuseLanes::BesideOthers`]: the diffuse
 /// vertices (and the misses) eight at a time ([`diffuse_shade::shade_listed`]), then the
-/// others one at a time. Their shadow rays are queued in that order, not the vertices':
+/// glass ones eight at a time ([`dielectric_shade::shade_listed`]), then the others one at
+/// a time. Their shadow rays are queued in that order, not the vertices':
 /// without the branching estimator (whose `lecture` kernel samples the uniform hemisphere,
 /// so never comes here) no two shadow rays of a wave share a radiance slot, so the order
 /// cannot change the film's bits.
@@ -182,20 +184,27 @@ fn shade_diffuse_apart<E: Estimator, F: FeatureSet>(
 ) -> ShadeCounts {
     shadows.clear();
     let n = paths.len();
-    let (mut diffuse, mut others) = (Vec::with_capacity(n), Vec::new());
+    let glass_apart = kinds::has(F::KINDS, kinds::DIELECTRIC);
+    let (mut diffuse, mut glass, mut others) = (Vec::with_capacity(n), Vec::new(), Vec::new());
     for (i, &triangle) in hits.triangle.iter().enumerate().take(n) {
-        if triangle == NO_HIT || world.is_lambertian(triangle) {
+        if triangle == NO_HIT {
             diffuse.push(i as u32);
-        } else {
-            others.push(i as u32);
+            continue;
+        }
+        match world.bsdf_of(triangle) {
+            Bsdf::Lambertian { .. } => diffuse.push(i as u32),
+            Bsdf::Dielectric { .. } if glass_apart => glass.push(i as u32),
+            _ => others.push(i as u32),
         }
     }
     let mut counts = ShadeCounts {
         missed: diffuse_shade::shade_listed::<E>(
             world, depth, paths, hits, &diffuse, shadows, radiance,
         ),
+        dielectric_events: glass.len(),
         ..ShadeCounts::default()
     };
+    dielectric_shade::shade_listed::<E>(world, depth, paths, hits, &glass, radiance);
     for (k, &i) in others.iter().enumerate() {
         if let Some(&ahead) = others.get(k + HIT_LOOKAHEAD) {
             world.prefetch_hit(hits.triangle[ahead as usize]);
@@ -536,6 +545,32 @@ fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     vertex
 }
 
+/// Adds the emission `emission` of `surface`, which path `i`'s ray (vertex `bounce`) hit
+/// from the front, to the path's slot of `radiance`, with its [`emission_weight`]: what the
+/// per-path code does at an emitter, for the lane kernels' rare emitter lanes.
+#[inline(always)]
+pub(crate) fn add_emission_seen<E: Estimator>(
+    bounce: u32,
+    paths: &PathQueue,
+    hits: &HitQueue,
+    i: usize,
+    surface: &Surface,
+    emission: Vec3,
+    radiance: &mut [Vec3],
+) {
+    let weight = emission_weight::<E>(
+        bounce,
+        paths.prev_pdf[i],
+        hits.t[i],
+        -paths.direction[i],
+        surface,
+    );
+    if weight > 0.0 {
+        let slot = paths.slot[i] as usize;
+        radiance[slot] += paths.throughput[i] * emission * weight;
+    }
+}
+
 /// The estimator's weight on the emission of `surface` that vertex `bounce`'s ray (towards
 /// `-wo_world`, from a BSDF sample of density `prev_pdf`, 0 after a delta bounce) sees at
 /// distance `distance`: all of it where NEE could not have sampled it, its MIS weight
@@ -568,4 +603,112 @@ struct LightPoint {
     pdf: f32,
     /// The point and normal on an emitting triangle; `None` for the environment (infinitely far).
     target: Option<(SurfacePoint, Vec3)>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diffuse_shade::lanes;
+    use crate::estimator::{BsdfOnly, Cosine, Mis};
+    use crate::features::Features;
+    use crate::shade_fixtures::{
+        assert_same_shading, bits, glass_world, paths, scalar, world_with,
+    };
+    use crate::world::Material;
+
+    /// Every material kind, flat shading, no environment, no texture: the glossy box's
+    /// kernel.
+    type Mixed = Features<false, false, false, { kinds::ALL }>;
+
+    /// Beside other materials, the general shade stage hands its diffuse vertices to the
+    /// lanes ([`diffuse_shade::shade_listed`]), its glass ones to [`crate::dielectric_shade`]'s, and shades
+    /// the others one at a time: every path and every radiance slot as the per-path loop
+    /// leaves them, bit for bit, and the same shadow rays (queued diffuse first, so
+    /// compared in a fixed order). Once with a GGX conductor wall, once with a glass wall
+    /// and a glowing glass triangle in the middle, hit from both sides (refraction into and
+    /// out of the glass, total internal reflection, emission seen).
+    #[test]
+    fn beside_metal_and_glass_the_diffuse_and_glass_vertices_shade_in_lanes_as_the_per_path_loop() {
+        assert_eq!(
+            lanes(
+                <Mixed as crate::bsdf::KindSet>::KINDS,
+                false,
+                false,
+                false,
+                false
+            ),
+            DiffuseLanes::BesideOthers
+        );
+        let conductor = Material {
+            bsdf: Bsdf::Conductor {
+                reflectance: Vec3::new(0.9, 0.8, 0.6),
+                alpha: 0.3,
+            },
+            emission: Vec3::ZERO,
+            texture: None,
+        };
+        let middle = Material::diffuse(Vec3::splat(0.2), Vec3::new(1.0, 9.0, 1.0));
+        for world in [world_with(conductor, middle), glass_world()] {
+            let (paths, hits) = paths(&world);
+            let not_diffuse = |kind: fn(&Bsdf) -> bool| {
+                (0..hits.len())
+                    .filter(|&i| {
+                        hits.triangle[i] != NO_HIT && kind(world.bsdf_of(hits.triangle[i]))
+                    })
+                    .count()
+            };
+            let metal = not_diffuse(|b| matches!(b, Bsdf::Conductor { .. }));
+            let glass = not_diffuse(|b| matches!(b, Bsdf::Dielectric { .. }));
+            assert!(metal + glass > 0, "some rays hit the metal or the glass");
+            let key = |s: &ShadowItem| (s.slot, bits(s.origin), bits(s.direction));
+            for bounce in [0, 3] {
+                for last in [false, true] {
+                    let depth = Depth { bounce, last };
+                    check_mixed::<Mis>(&world, depth, &paths, &hits, key, glass);
+                    check_mixed::<Cosine>(&world, depth, &paths, &hits, key, glass);
+                    check_mixed::<BsdfOnly>(&world, depth, &paths, &hits, key, glass);
+                }
+            }
+        }
+    }
+
+    fn check_mixed<E: Estimator>(
+        world: &World,
+        depth: Depth,
+        paths: &PathQueue,
+        hits: &HitQueue,
+        key: impl Fn(&ShadowItem) -> (u32, [u32; 3], [u32; 3]),
+        glass: usize,
+    ) {
+        let case = format!("{} at {depth:?}", E::NAME);
+        let (want_paths, mut want_shadows, want_radiance) =
+            scalar::<E, Mixed>(world, depth, paths.clone(), hits);
+        let mut got_paths = paths.clone();
+        let mut radiance = vec![Vec3::splat(0.125); got_paths.len()];
+        let mut shadows = ShadowQueue::with_capacity(got_paths.len());
+        let mut escaped = crate::queue::EscapedQueue::with_capacity(got_paths.len());
+        let counts = crate::shade::shade::<E, Mixed>(
+            world,
+            depth,
+            &mut got_paths,
+            hits,
+            &mut shadows,
+            &mut escaped,
+            &mut radiance,
+        );
+        let misses = (0..hits.len())
+            .filter(|&i| hits.triangle[i] == NO_HIT)
+            .count();
+        assert_eq!(counts.missed, misses, "{case}");
+        assert_eq!(counts.dielectric_events, glass, "{case}");
+        assert_eq!(counts.shadow_rays, want_shadows.len(), "{case}");
+        let mut got_shadows: Vec<ShadowItem> = (0..shadows.len()).map(|i| shadows.get(i)).collect();
+        got_shadows.sort_by_key(&key);
+        want_shadows.sort_by_key(&key);
+        assert_same_shading(
+            &case,
+            (got_paths, got_shadows, radiance),
+            (want_paths, want_shadows, want_radiance),
+        );
+    }
 }

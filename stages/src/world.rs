@@ -351,14 +351,10 @@ impl World {
         })
     }
 
-    /// Whether `triangle`'s material is a diffuse (Lambertian) reflector.
+    /// How `triangle`'s material scatters light (its texture not applied).
     #[inline(always)]
-    pub fn is_lambertian(&self, triangle: u32) -> bool {
-        let material = self.surfaces[triangle as usize].material;
-        matches!(
-            self.materials[material as usize].bsdf,
-            crate::bsdf::Bsdf::Lambertian { .. }
-        )
+    pub fn bsdf_of(&self, triangle: u32) -> &crate::bsdf::Bsdf {
+        &self.materials[self.surfaces[triangle as usize].material as usize].bsdf
     }
 
     /// Asks the cache for what shading a hit on `triangle` reads (its vertices and its

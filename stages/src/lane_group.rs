@@ -1,0 +1,63 @@
+//! Which queue entries the eight lanes of a lane kernel shade: eight consecutive ones, or
+//! eight whose indices a stage has listed (the diffuse or the glass vertices of a wave
+//! that mixes materials).
+
+use crate::queue::group_of_eight;
+
+/// The lanes of one group.
+const LANES: usize = 8;
+
+/// Which queue entries a group's eight lanes shade.
+pub(crate) trait LaneGroup: Copy {
+    /// How many lanes hold a vertex (1 to 8).
+    fn live(self) -> usize;
+    /// The queue index of lane `lane` (< [`Self::live`]).
+    fn index(self, lane: usize) -> usize;
+    /// `values` at each lane's index; lanes past [`Self::live`] repeat the last live one's.
+    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES];
+}
+
+/// Eight (or, at the queue's end, fewer) consecutive entries from `start`: loaded as one
+/// slice of each array.
+#[derive(Clone, Copy)]
+pub(crate) struct Consecutive {
+    /// The first entry's index.
+    pub start: usize,
+    /// How many entries from it (1 to 8).
+    pub live: usize,
+}
+
+impl LaneGroup for Consecutive {
+    #[inline(always)]
+    fn live(self) -> usize {
+        self.live
+    }
+    #[inline(always)]
+    fn index(self, lane: usize) -> usize {
+        self.start + lane
+    }
+    #[inline(always)]
+    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES] {
+        group_of_eight(values, self.start, self.live)
+    }
+}
+
+/// The (1 to 8) entries whose indices are listed.
+#[derive(Clone, Copy)]
+pub(crate) struct Listed<'a>(pub &'a [u32]);
+
+impl LaneGroup for Listed<'_> {
+    #[inline(always)]
+    fn live(self) -> usize {
+        self.0.len()
+    }
+    #[inline(always)]
+    fn index(self, lane: usize) -> usize {
+        self.0[lane] as usize
+    }
+    #[inline(always)]
+    fn gather<T: Copy>(self, values: &[T]) -> [T; LANES] {
+        let last = self.0.len() - 1;
+        std::array::from_fn(|lane| values[self.0[lane.min(last)] as usize])
+    }
+}
