@@ -53,7 +53,7 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     }
     if !world.lights.needs_selection() {
         push(
-            "shade: light-selection CDF walk",
+            "shade: light selection",
             "at most one light patch (a triangle, or two forming a parallelogram): nothing to choose",
         );
     }

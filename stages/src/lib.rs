@@ -24,6 +24,7 @@
 #![warn(missing_docs)]
 
 pub mod accumulate;
+pub mod alias_table;
 pub mod branch;
 pub mod bsdf;
 pub mod bvh8;

@@ -8,11 +8,13 @@
 //! over the whole light: a stratified (Sobol) pair then stratifies the light itself,
 //! where picking one of its halves by a third number and warping the pair onto it
 //! stratified each half only by chance, and the pick itself is saved. The patch is picked
-//! in proportion to its power, luminance(Le) · area, so that a scene of many lights
-//! spends its shadow rays where the light is; with one emission (the Cornell box, or any
+//! in proportion to its power, luminance(Le) · area (from an alias table, one load per
+//! pick: [`crate::alias_table`]), so that a scene of many lights spends its shadow rays
+//! where the light is; with one emission (the Cornell box, or any
 //! scene with a single light material) that is the lecture's choice in proportion to
 //! area, and the point's density is exactly 1/A either way.
 
+use crate::alias_table::AliasTable;
 use crate::surface::{SurfacePoint, gamma, point_from_barycentric};
 use crate::warp::uniform_triangle;
 use glam::{Vec2, Vec3};
@@ -199,8 +201,8 @@ pub fn luminance(c: Vec3) -> f32 {
 #[derive(Clone, Debug, Default)]
 pub struct Lights {
     patches: Vec<LightPatch>,
-    /// Normalised cumulative powers: `cdf[i]` is the share of power of patches `0..=i`.
-    cdf: Vec<f32>,
+    /// The patches' distribution, in proportion to power.
+    selection: AliasTable,
     total_area: f32,
     /// Σ luminance(Le) · area over all emitters.
     total_power: f32,
@@ -218,20 +220,10 @@ impl Lights {
             .map(|(t, a)| f64::from(luminance(t.emission)) * a)
             .collect();
         let total_power: f64 = powers.iter().sum();
-        let mut running = 0.0f64;
-        let mut cdf: Vec<f32> = powers
-            .iter()
-            .map(|p| {
-                running += p;
-                (running / total_power) as f32
-            })
-            .collect();
-        if let Some(last) = cdf.last_mut() {
-            *last = 1.0;
-        }
+        let selection = AliasTable::new(&powers);
         Self {
             patches,
-            cdf,
+            selection,
             total_area: areas.iter().sum::<f64>() as f32,
             total_power: total_power as f32,
         }
@@ -280,9 +272,7 @@ impl Lights {
         if !self.needs_selection() {
             0
         } else {
-            self.cdf
-                .partition_point(|&c| c <= u_select)
-                .min(self.patches.len() - 1)
+            self.selection.sample(u_select)
         }
     }
 
@@ -347,22 +337,21 @@ mod tests {
 
     #[test]
     fn selection_is_proportional_to_power() {
-        // Areas 0.5 and 4.5, radiance 1 and 3: powers 0.5 and 13.5, so the second is chosen
-        // for u >= 0.5 / 14.
+        // Areas 0.5 and 4.5, radiance 1 and 3: powers 0.5 and 13.5, so the first is chosen
+        // for 1/28 of the numbers in [0, 1).
         let lights = Lights::new(vec![tri(1.0), tri(3.0)]);
         assert_eq!(lights.len(), 2, "no shared edge: two triangles");
         assert!((lights.total_area() - 5.0).abs() < 1e-6);
-        assert_eq!(
-            lights.sample(0.03, Vec2::splat(0.3)).emission,
-            Vec3::splat(1.0)
-        );
-        assert_eq!(
-            lights.sample(0.04, Vec2::splat(0.3)).emission,
-            Vec3::splat(3.0)
-        );
-        assert_eq!(
-            lights.sample(0.999_999, Vec2::splat(0.3)).emission,
-            Vec3::splat(3.0)
+        let steps = 1 << 16;
+        let first = (0..steps)
+            .filter(|&k| {
+                let u = k as f32 / steps as f32;
+                lights.sample(u, Vec2::splat(0.3)).emission == Vec3::splat(1.0)
+            })
+            .count();
+        assert!(
+            (first as f64 / steps as f64 - 0.5 / 14.0).abs() <= 3.0 / steps as f64,
+            "{first} of {steps}"
         );
         // Density per area: P(triangle) / area, integrating to 1 over both triangles.
         let p1 = lights.sample(0.0, Vec2::splat(0.3)).pdf_area;
