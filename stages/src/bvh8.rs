@@ -6,8 +6,8 @@
 //! pbrt-v4's wide BVHs are made from binary ones: each node takes the largest-area inner
 //! nodes below it until it has eight children, and each leaf of the binary BVH (at most
 //! [`LEAF_TRIANGLES`] triangles, chosen by obvhs's SAH rule but without obvhs rewriting the
-//! tree, [`binary_tree`]) becomes one packet, or two for more than four triangles
-//! ([`collapse`], on every core; [`Bvh8::build`] runs it all). A million-triangle mesh's
+//! tree, `binary_tree`) becomes one packet, or two for more than four triangles
+//! (`collapse`, on every core; [`Bvh8::build`] runs it all). A million-triangle mesh's
 //! leaves hold 2.8 triangles on average: in 4-lane packets of 160 bytes rather than 8-lane
 //! ones of 320 they take half the memory (Embree's BVH8 has 4-wide triangle blocks for the
 //! same reason). Only one packet width is compiled: with both, every specialised kernel's
@@ -19,11 +19,11 @@
 //!
 //! Memory. A million-triangle mesh's nodes (10 MB) and packets (58 MB) do not fit a core's
 //! L2, and each node visit would wait on a load the previous visit decided; so in trees
-//! larger than [`WORTH_ABOVE_BYTES`] (1 MiB) the traversal prefetches each inner child as it
+//! larger than `WORTH_ABOVE_BYTES` (1 MiB) the traversal prefetches each inner child as it
 //! pushes it (big-mesh shadow rays +27 %, BENCHMARKS.md). The nearest child, visited at
 //! once, cannot be prefetched that way; the wavefront's stages therefore traverse a queue's
 //! rays several at a time in turn, one visit each, prefetching whatever each visits next
-//! ([`in_turn`]; [`Bvh8::closest_hits`], [`Bvh8::occluded_each`]).
+//! (`in_turn`; [`Bvh8::closest_hits`], [`Bvh8::occluded_each`]).
 //!
 //! Robustness. Triangle boxes come in padded by a few ulps of their own size and position
 //! (`PaddedTriangle` in [`crate::world`]), and the slab test widens each box's exit distance

@@ -8,7 +8,7 @@
 //! decision is a data-dependent branch.
 //!
 //! Every camera ray starts at the pinhole, so each triangle is stored as the cone it subtends
-//! there ([`ConePacket`]): a direction d hits triangle (v₀, v₁, v₂) where the three triple
+//! there (`ConePacket`): a direction d hits triangle (v₀, v₁, v₂) where the three triple
 //! products d · ((vᵢ − o) × (vᵢ₊₁ − o)) share a sign, at t = n · (v₀ − o) / (n · d). That
 //! is three dot products per triangle, against the watertight test's shear, nine
 //! subtractions and three 2 × 2 determinants, and no per-ray setup.
@@ -18,7 +18,7 @@
 //! triangles sharing an edge see exactly opposite triple products. That alone is not enough
 //! at a vertex: the rounded edge vectors of a fan no longer meet in one line, and a ray
 //! aimed at the vertex can find every sign against it (767 of 2.5 million such rays escaped
-//! a closed sphere). So a packet where any lane's triple product is within [`NEAR_EDGE`] of
+//! a closed sphere). So a packet where any lane's triple product is within `NEAR_EDGE` of
 //! zero, where its sign may not be the exact one, is decided by the BVH's watertight test
 //! (Woop, Benthin and Wald) instead; elsewhere both tests give the exact signs, so together
 //! they are as watertight as that test (`tests/watertight.rs`: 0 of 10⁷ camera rays aimed at

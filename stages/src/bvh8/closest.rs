@@ -108,7 +108,7 @@ impl<S: FastStack<Entry>> Stepwise for ClosestTraversal<S> {
 impl Bvh8 {
     /// [`Self::closest_hit`] of each ray (`origins[i]`, `directions[i]`) within (0, ∞),
     /// handed to `hit(i, …)` as (distance, triangle) or `None`. Where the tree
-    /// [`Self::takes_turns`], the rays are traversed [`in_turn`], which hides the loads of
+    /// `Self::takes_turns`, the rays are traversed `in_turn`, which hides the loads of
     /// their nodes behind each other's visits; the hits are [`Self::closest_hit`]'s, bit for
     /// bit.
     pub fn closest_hits(

@@ -124,8 +124,8 @@ impl<S: FastStack<ChildRef>> Stepwise for OcclusionTraversal<S> {
 
 impl Bvh8 {
     /// [`Self::occluded`] of each segment (`origins[i]`, `directions[i]`, `t_max[i]`),
-    /// handed to `blocked(i, …)`. Where the tree [`Self::takes_turns`], the segments are
-    /// traversed [`in_turn`], which hides the loads of their nodes and leaves behind each
+    /// handed to `blocked(i, …)`. Where the tree `Self::takes_turns`, the segments are
+    /// traversed `in_turn`, which hides the loads of their nodes and leaves behind each
     /// other's visits.
     pub fn occluded_each(
         &self,
