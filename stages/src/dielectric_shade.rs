@@ -15,7 +15,7 @@
 use crate::bsdf::Bsdf;
 use crate::estimator::Estimator;
 use crate::hit_lanes::hit_point;
-use crate::lane_group::{LaneGroup, Listed};
+use crate::lane_group::{LaneGroup, Listed, listed_groups};
 use crate::lanes3::{Lanes3, offset_origin, orthonormal_basis};
 use crate::policy::Depth;
 use crate::queue::{HitQueue, PathQueue};
@@ -38,13 +38,8 @@ pub fn shade_listed<E: Estimator>(
     listed: &[u32],
     radiance: &mut [Vec3],
 ) {
-    for (k, group) in listed.chunks(LANES).enumerate() {
-        // The next group's triangle records, which a large mesh would miss in the cache.
-        let next = listed.get((k + 1) * LANES..listed.len().min((k + 2) * LANES));
-        for &i in next.into_iter().flatten() {
-            world.prefetch_hit(hits.triangle[i as usize]);
-        }
-        shade_lanes::<E>(world, depth, paths, hits, Listed(group), radiance);
+    for group in listed_groups(world, hits, listed) {
+        shade_lanes::<E>(world, depth, paths, hits, group, radiance);
     }
 }
 

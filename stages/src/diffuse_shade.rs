@@ -31,7 +31,7 @@ use crate::estimator::Estimator;
 use crate::hit_lanes::hit_point;
 use crate::lambertian_bounce::BounceLanes;
 use crate::lambertian_nee::NeeLanes;
-use crate::lane_group::{Consecutive, LaneGroup, Listed};
+use crate::lane_group::{Consecutive, LaneGroup, listed_groups};
 use crate::lanes3::Lanes3;
 use crate::policy::Depth;
 use crate::queue::{HitQueue, PathQueue, ShadowQueue};
@@ -135,13 +135,8 @@ pub fn shade_listed<E: Estimator>(
     radiance: &mut [Vec3],
 ) -> usize {
     let mut missed = 0;
-    for (k, group) in listed.chunks(LANES).enumerate() {
-        // The next group's triangle records, which a large mesh would miss in the cache.
-        let next = listed.get((k + 1) * LANES..listed.len().min((k + 2) * LANES));
-        for &i in next.into_iter().flatten() {
-            world.prefetch_hit(hits.triangle[i as usize]);
-        }
-        missed += shade_lanes::<E>(world, depth, paths, hits, Listed(group), shadows, radiance);
+    for group in listed_groups(world, hits, listed) {
+        missed += shade_lanes::<E>(world, depth, paths, hits, group, shadows, radiance);
     }
     missed
 }

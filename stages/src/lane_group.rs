@@ -2,7 +2,8 @@
 //! eight whose indices a stage has listed (the diffuse or the glass vertices of a wave
 //! that mixes materials).
 
-use crate::queue::group_of_eight;
+use crate::queue::{HitQueue, group_of_eight};
+use crate::world::World;
 
 /// The lanes of one group.
 const LANES: usize = 8;
@@ -60,4 +61,22 @@ impl LaneGroup for Listed<'_> {
         let last = self.0.len() - 1;
         std::array::from_fn(|lane| values[self.0[lane.min(last)] as usize])
     }
+}
+
+/// The groups of eight (the last possibly fewer) of `listed`, in order, each handed out
+/// after asking the cache for the triangle records of the group after it, which a large
+/// mesh would miss.
+#[inline(always)]
+pub(crate) fn listed_groups<'a>(
+    world: &'a World,
+    hits: &'a HitQueue,
+    listed: &'a [u32],
+) -> impl Iterator<Item = Listed<'a>> {
+    listed.chunks(LANES).enumerate().map(move |(k, group)| {
+        let next = listed.get((k + 1) * LANES..listed.len().min((k + 2) * LANES));
+        for &i in next.into_iter().flatten() {
+            world.prefetch_hit(hits.triangle[i as usize]);
+        }
+        Listed(group)
+    })
 }

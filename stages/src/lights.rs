@@ -268,7 +268,7 @@ impl Lights {
     /// If there are no emitters; the world refuses such scenes.
     #[inline(always)]
     pub fn select(&self, u_select: f32) -> usize {
-        // One emitter needs no selection; one well-predicted test per sample skips the walk.
+        // One emitter needs no selection; one well-predicted test per sample skips the table.
         if !self.needs_selection() {
             0
         } else {
