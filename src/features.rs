@@ -9,10 +9,14 @@ use wavepath_stages::diffuse_shade::DiffuseLanes;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
 use wavepath_stages::world::{ShadowTree, World};
-use wavepath_stages::{camera_bins, diffuse_shade, lambertian_bounce, lambertian_nee};
+use wavepath_stages::{
+    camera_bins, diffuse_shade, lambertian_bounce, lambertian_nee, rays_in_lanes,
+};
 
-// The camera-bins reasons below name the block size and the triangle limit.
+// The camera-bins reasons below name the block size and the triangle limit, and the
+// rays-in-lanes reason the scene limit.
 const _: () = assert!(camera_bins::BLOCK_PIXELS == 8 && camera_bins::MAX_TRIANGLES == 16);
+const _: () = assert!(rays_in_lanes::MOST_TRIANGLES == 64);
 
 /// The shade kernel of all-diffuse scenes lit by triangles ([`diffuse_shade`]).
 const DIFFUSE_STAGE: &str = "shade: the whole stage 8 vertices at a time (all-diffuse scenes)";
@@ -23,6 +27,9 @@ const DIFFUSE_VERTICES: &str = "shade: diffuse vertices 8 at a time beside other
 /// Why [`DIFFUSE_STAGE`] is left out of a scene whose diffuse vertices are shaded eight at a
 /// time beside its other materials ([`DiffuseLanes::BesideOthers`]).
 const DIFFUSE_APART: &str = "a material that is not diffuse: its diffuse (and glass) vertices run 8 at a time, the others one at a time";
+
+/// Why rays skip the BVH where they are traced in lanes ([`rays_in_lanes`]).
+const RAY_LANES: &str = "at most 64 triangles, on a CPU with AVX-512: 16 rays at a time test every triangle (rays in lanes)";
 
 /// A stage or kernel feature the scene's pipeline does without.
 #[derive(Clone, Debug, Serialize, PartialEq, Eq)]
@@ -64,6 +71,17 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
             "in the pixel blocks that see at most 16 triangles (camera bins); the others traverse it"
         };
         push("intersect: BVH traversal of camera rays", reason);
+    }
+    if world.rays_in_lanes.is_some() {
+        push("intersect: BVH traversal of secondary rays", RAY_LANES);
+    }
+    let shadow_lanes = match &world.shadow_tree {
+        ShadowTree::Whole(_) => world.rays_in_lanes.is_some(),
+        ShadowTree::Occluders(..) => world.shadow_lanes.is_some(),
+        ShadowTree::Nothing => false,
+    };
+    if shadow_lanes {
+        push("occlude: BVH traversal of shadow rays", RAY_LANES);
     }
     match &world.shadow_tree {
         ShadowTree::Occluders(..) => push(

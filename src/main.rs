@@ -100,6 +100,11 @@ struct RaysArgs {
     /// BVH layout.
     #[arg(long, value_enum, default_value_t = BvhArg::Bvh8)]
     bvh: BvhArg,
+    /// Trace every ray through the BVH, even in a scene of at most 64 triangles on a CPU
+    /// with AVX-512, where by default sixteen rays at a time are tested against every
+    /// triangle (rays in lanes), for A/B. Same hits, bit for bit.
+    #[arg(long)]
+    no_ray_lanes: bool,
     /// Also write the triangles and ray sets as little-endian f32 files into this folder.
     #[arg(long, value_name = "DIR")]
     write_rays: Option<PathBuf>,
@@ -242,6 +247,11 @@ struct RenderArgs {
     /// blocker at a shadow ray's very end, by rounding.
     #[arg(long)]
     no_shadow_occluders: bool,
+    /// Trace every secondary and shadow ray through a BVH, even in a scene of at most 64
+    /// triangles on a CPU with AVX-512, where by default sixteen rays at a time are tested
+    /// against every triangle (rays in lanes), for A/B. Same image, bit for bit.
+    #[arg(long)]
+    no_ray_lanes: bool,
     /// Random numbers: `independent` (one hash per pair of dimensions) or `sobol`
     /// (Owen-scrambled Sobol points, padded in pairs, for the camera and the first bounce of
     /// the first 65536 samples of each pixel; independent numbers elsewhere).
@@ -638,6 +648,7 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         specialize: Some(!args.no_specialize),
         camera_bins: Some(!args.no_camera_bins),
         shadow_occluders: Some(!args.no_shadow_occluders),
+        ray_lanes: Some(!args.no_ray_lanes),
         sampler: Some(sampler_kind(args.sampler)),
         // The film's identity is written with the scene's hash.
         hashing: Hashing::WhileLoading,
@@ -936,6 +947,7 @@ fn rays_command(args: RaysArgs) -> Result<()> {
     }
     let overrides = Overrides {
         bvh: Some(bvh_kind(args.bvh)),
+        ray_lanes: Some(!args.no_ray_lanes),
         ..Default::default()
     };
     let prepared = prepare_showing_progress(&args.scene, &overrides)?;

@@ -48,6 +48,9 @@ pub struct Overrides {
     pub camera_bins: Option<bool>,
     /// Whether shadow rays may skip the triangles that cannot block one (default: yes).
     pub shadow_occluders: Option<bool>,
+    /// Whether rays may be traced sixteen at a time against every triangle of a small scene
+    /// on a CPU with AVX-512 (default: yes; `wavepath_stages::rays_in_lanes`).
+    pub ray_lanes: Option<bool>,
     /// When the scene's files are hashed (default: only if asked for).
     pub hashing: Hashing,
 }
@@ -137,6 +140,11 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     }
     if overrides.shadow_occluders == Some(false) {
         world.shadow_tree = ShadowTree::Whole("--no-shadow-occluders");
+        world.shadow_lanes = None;
+    }
+    if overrides.ray_lanes == Some(false) {
+        world.rays_in_lanes = None;
+        world.shadow_lanes = None;
     }
     let defaults = RenderSettings::default();
     let settings = RenderSettings {

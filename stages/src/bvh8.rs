@@ -118,6 +118,15 @@ struct Entry {
     t_enter: f32,
 }
 
+/// Whether `hit`, no farther than `best`, replaces it: the lower (distance, triangle) is
+/// the closest hit, so that two triangles at exactly the same distance (a ray through
+/// their shared edge) give the same answer whichever leaf the traversal reaches first, and
+/// the same as [`crate::rays_in_lanes`], which tests the triangles in index order.
+#[inline(always)]
+fn nearer(hit: (f32, u32), best: Option<(f32, u32)>) -> bool {
+    best.is_none_or(|(t, triangle)| hit.0 < t || hit.1 < triangle)
+}
+
 /// The ray as the slab test needs it.
 struct SlabRay {
     origin: [f32x8; 3],
@@ -340,7 +349,9 @@ impl Bvh8 {
         let mut best = None;
         let mut t_best = t_max;
         for packet in self.leaf_packets(leaf) {
-            if let Some(hit) = ray.closest(packet, 0.0, t_best) {
+            if let Some(hit) = ray.closest(packet, 0.0, t_best)
+                && nearer(hit, best)
+            {
                 t_best = hit.0;
                 best = Some(hit);
             }

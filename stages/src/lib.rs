@@ -54,6 +54,11 @@ pub mod occlude;
 pub mod policy;
 pub mod prefetch;
 pub mod queue;
+#[cfg(target_arch = "x86_64")]
+pub mod rays_in_lanes;
+#[cfg(not(target_arch = "x86_64"))]
+#[path = "rays_in_lanes_unavailable.rs"]
+pub mod rays_in_lanes;
 pub mod rng;
 pub mod shade;
 #[cfg(test)]

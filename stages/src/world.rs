@@ -8,6 +8,7 @@ use crate::camera_bins::CameraBins;
 use crate::environment::Environment;
 use crate::lights::{LightTriangle, Lights, triangle_area};
 use crate::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
+use crate::rays_in_lanes::RaysInLanes;
 use crate::shadow_occluders::{ShadowOccluders, shadow_occluders};
 use crate::texture::Texture;
 use crate::watertight::ShearedRay;
@@ -174,6 +175,12 @@ pub struct World {
     /// Each pixel block's candidate triangles for camera rays, with the BVH8 layout in
     /// scenes small enough ([`crate::camera_bins`]).
     pub camera_bins: Option<CameraBins>,
+    /// Every triangle for rays traced sixteen at a time, in scenes small enough on CPUs
+    /// with AVX-512 ([`crate::rays_in_lanes`]).
+    pub rays_in_lanes: Option<RaysInLanes>,
+    /// The triangles of [`ShadowTree::Occluders`] for shadow rays traced sixteen at a
+    /// time, where they are few enough on a CPU with AVX-512.
+    pub shadow_lanes: Option<RaysInLanes>,
     /// What shadow rays traverse: the BVH8 over the triangles that can block one, where
     /// the scene has walls that cannot ([`crate::shadow_occluders`]).
     pub shadow_tree: ShadowTree,
@@ -277,13 +284,14 @@ impl World {
         };
         // A BVH build too; in the input's order, as a shadow ray asks only whether it is
         // blocked.
-        let shadow_tree = match kind {
+        let (shadow_tree, shadow_lanes) = match kind {
             BvhKind::Bvh8 => {
                 shadow_tree(&tris, camera.origin(), scene.environment.is_some(), params)
             }
-            BvhKind::Cwbvh | BvhKind::Binary => {
-                ShadowTree::Whole("not with this BVH layout (bvh8 only)")
-            }
+            BvhKind::Cwbvh | BvhKind::Binary => (
+                ShadowTree::Whole("not with this BVH layout (bvh8 only)"),
+                None,
+            ),
         };
         let build_time = start.elapsed();
 
@@ -293,6 +301,10 @@ impl World {
             BvhKind::Bvh8 => CameraBins::new(&camera, &triangles),
             // The other layouts back their hits off the surface (TRAVERSAL_BACKOFF): bins
             // would not return the same distances.
+            BvhKind::Cwbvh | BvhKind::Binary => None,
+        };
+        let rays_in_lanes = match kind {
+            BvhKind::Bvh8 => RaysInLanes::new(&triangles),
             BvhKind::Cwbvh | BvhKind::Binary => None,
         };
         let surfaces = order
@@ -344,6 +356,8 @@ impl World {
             environment: scene.environment.clone(),
             environment_selection,
             camera_bins,
+            rays_in_lanes,
+            shadow_lanes,
             shadow_tree,
             build_time,
             prefetch_hits: tris.len() * (size_of::<Triangle>() + size_of::<Surface>())
@@ -417,9 +431,10 @@ impl World {
     }
 
     /// [`Self::closest_hit`] of each ray (`origins[i]`, `directions[i]`), written to
-    /// `t[i]` and `triangle[i]`. Bit for bit the same hits, but an 8-wide BVH too large for
-    /// the caches traverses several rays in turn to hide its loads
-    /// ([`Bvh8::closest_hits`]).
+    /// `t[i]` and `triangle[i]`. Bit for bit the same hits, but a scene of a few triangles
+    /// on a CPU with AVX-512 tests them all against sixteen rays at a time
+    /// ([`Self::rays_in_lanes`]), and an 8-wide BVH too large for the caches traverses
+    /// several rays in turn to hide its loads ([`Bvh8::closest_hits`]).
     pub fn closest_hits(
         &self,
         origins: &[Vec3],
@@ -432,6 +447,9 @@ impl World {
             .min(directions.len())
             .min(t.len())
             .min(triangle.len());
+        if let Some(lanes) = &self.rays_in_lanes {
+            return lanes.closest_hits(&origins[..n], &directions[..n], t, triangle);
+        }
         match &self.accel {
             Accel::Bvh8(bvh) => bvh.closest_hits(&origins[..n], &directions[..n], |i, hit| {
                 (t[i], triangle[i]) = hit.unwrap_or((f32::INFINITY, NO_HIT));
@@ -481,8 +499,9 @@ impl World {
     }
 
     /// [`Self::occluded`] of each segment (`origins[i]`, `directions[i]`, `distances[i]`),
-    /// handed to `blocked(i, …)`; an 8-wide BVH too large for the caches traverses
-    /// several segments in turn ([`Bvh8::occluded_each`]).
+    /// handed to `blocked(i, …)` in the order of `i`: sixteen at a time against every
+    /// triangle where [`Self::rays_in_lanes`] exists; an 8-wide BVH too large for the caches
+    /// traverses several segments in turn ([`Bvh8::occluded_each`]).
     pub fn occluded_each(
         &self,
         origins: &[Vec3],
@@ -490,6 +509,9 @@ impl World {
         distances: &[f32],
         mut blocked: impl FnMut(usize, bool),
     ) {
+        if let Some(lanes) = &self.rays_in_lanes {
+            return lanes.occluded_each(origins, directions, distances, blocked);
+        }
         match &self.accel {
             Accel::Bvh8(bvh) => bvh.occluded_each(origins, directions, distances, blocked),
             _ => {
@@ -552,6 +574,9 @@ impl World {
     ) {
         match &self.shadow_tree {
             ShadowTree::Whole(_) => self.occluded_each(origins, directions, distances, blocked),
+            ShadowTree::Occluders(_, _) if let Some(lanes) = &self.shadow_lanes => {
+                lanes.occluded_each(origins, directions, distances, blocked)
+            }
             ShadowTree::Occluders(bvh, _) => {
                 bvh.occluded_each(origins, directions, distances, blocked)
             }
@@ -604,18 +629,22 @@ fn shadow_tree(
     camera: Vec3,
     environment: bool,
     params: BvhBuildParams,
-) -> ShadowTree {
+) -> (ShadowTree, Option<RaysInLanes>) {
     let kept = match shadow_occluders(triangles, camera, environment) {
-        ShadowOccluders::All(reason) => return ShadowTree::Whole(reason),
+        ShadowOccluders::All(reason) => return (ShadowTree::Whole(reason), None),
         ShadowOccluders::Some(kept) => kept,
     };
     if kept.is_empty() {
-        return ShadowTree::Nothing;
+        return (ShadowTree::Nothing, None);
     }
     let subset: Vec<Triangle> = kept.iter().map(|&i| triangles[i as usize]).collect();
     let padded: Vec<PaddedTriangle> = subset.iter().map(PaddedTriangle).collect();
     let (bvh, _) = Bvh8::build(&padded, &subset, &params);
-    ShadowTree::Occluders(bvh, triangles.len() - kept.len())
+    let lanes = RaysInLanes::new(&subset);
+    (
+        ShadowTree::Occluders(bvh, triangles.len() - kept.len()),
+        lanes,
+    )
 }
 
 /// A ray as obvhs's traversals take it (started `TRAVERSAL_BACKOFF` behind its origin),

@@ -3,7 +3,7 @@
 //! turns with other rays' ([`Bvh8::closest_hits`], [`in_turn`]).
 
 use super::in_turn::{Stepwise, in_turn};
-use super::{Bvh8, ChildRef, Entry, LEAF, LeafRay, SMALL_STACK, SlabRay};
+use super::{Bvh8, ChildRef, Entry, LEAF, LeafRay, SMALL_STACK, SlabRay, nearer};
 use crate::traversal_stack::TraversalStack;
 use glam::Vec3;
 use obvhs::faststack::FastStack;
@@ -44,7 +44,9 @@ impl<S: FastStack<Entry>> ClosestTraversal<S> {
             return false;
         };
         if child & LEAF != 0 {
-            if let Some(hit) = bvh.leaf_closest(&self.ray, child, self.t_best) {
+            if let Some(hit) = bvh.leaf_closest(&self.ray, child, self.t_best)
+                && nearer(hit, self.best)
+            {
                 self.t_best = hit.0;
                 self.best = Some(hit);
             }
@@ -91,10 +93,13 @@ impl<S: FastStack<Entry>> ClosestTraversal<S> {
         None
     }
 
-    /// The closest hit found: (distance, triangle), or `None`.
+    /// The closest hit found: (distance, triangle), or `None`. A hit at the ray's very
+    /// origin is at +0: the division gives −0 or +0 by the signs of the triangle's edge
+    /// functions, which [`crate::rays_in_lanes`] may see negated (its axes across the ray
+    /// in another order); the two report the same distance either way.
     #[inline(always)]
     pub(super) fn best(&self) -> Option<(f32, u32)> {
-        self.best
+        self.best.map(|(t, triangle)| (t + 0.0, triangle))
     }
 }
 
