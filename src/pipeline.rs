@@ -540,8 +540,23 @@ impl<E: Estimator> Specialized for WithEstimator<'_, E> {
 /// and the big mesh stayed within 1 % (BENCHMARKS.md, "Session 26").
 pub const TAIL_PATHS: usize = 128;
 
+/// [`TAIL_PATHS`] where the wavefront traces rays in lanes
+/// ([`wavepath_stages::rays_in_lanes`]) and the per-path loop, which traces one ray at a
+/// time, cannot: a wave's rays then cost well under half what the loop's do, and the
+/// Cornell box ran 1.024× as fast handing over at 32 as at 128 (BENCHMARKS.md, "Session 28").
+pub const TAIL_PATHS_IN_LANES: usize = 32;
+
+/// How few paths a batch of `world` has left when the per-path loop takes them over.
+pub fn tail_paths(world: &World) -> usize {
+    if world.rays_in_lanes.is_some() {
+        TAIL_PATHS_IN_LANES
+    } else {
+        TAIL_PATHS
+    }
+}
+
 /// Runs one batch (samples `first .. first + samples` of every pixel of `tile`) through
-/// every stage until its last path has ended, or until at most [`TAIL_PATHS`] are left and
+/// every stage until its last path has ended, or until at most [`tail_paths`] are left and
 /// the per-path loop takes them to their ends, then into the film.
 fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     let camera_samples = b.samples();
@@ -570,10 +585,11 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     // The per-path loop follows one continuation and traces the BVH8 only: branching
     // paths and obvhs's trees (`--bvh`) keep every wave.
     let tail_allowed = policy.branching <= 1 && world.bvh8().is_some();
+    let tail_paths = tail_paths(world);
     let mut bounce = 0;
     while !paths.is_empty() {
         let traced = paths.len();
-        if tail_allowed && bounce > 0 && traced <= TAIL_PATHS {
+        if tail_allowed && bounce > 0 && traced <= tail_paths {
             let t = Instant::now();
             let counts = finish_paths::<E, F>(world, policy, paths, bounce, radiance);
             profile.record(Stage::PathLoop, t, traced, traced);

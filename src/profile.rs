@@ -32,7 +32,7 @@ pub enum Stage {
     Accumulate,
     /// Everything but the film sums, one path at a time: every path under `--pipeline
     /// megakernel`, and in the wavefront a batch's last few paths
-    /// ([`crate::pipeline::TAIL_PATHS`]).
+    /// ([`crate::pipeline::tail_paths`]).
     PathLoop,
 }
 

@@ -158,7 +158,7 @@ fn stats_json_lists_stages_and_what_the_scene_left_out() {
         .iter()
         .filter_map(|s| s["name"].as_str())
         .collect();
-    // The batch's last few paths go through the per-path loop (`pipeline::TAIL_PATHS`).
+    // The batch's last few paths go through the per-path loop (`pipeline::tail_paths`).
     assert_eq!(
         names,
         [
