@@ -237,3 +237,46 @@ fn the_wavefront_ends_batches_in_the_per_path_loop_on_the_bvh8_only() {
         }
     }
 }
+
+#[test]
+fn rays_in_lanes_give_the_bvh8s_image_bit_for_bit() {
+    let scene = scene_path("cornell-box/scene.toml");
+    let film = |ray_lanes: bool| {
+        let overrides = Overrides {
+            spp: Some(4),
+            width: Some(48),
+            height: Some(48),
+            threads: Some(2),
+            ray_lanes: Some(ray_lanes),
+            ..Default::default()
+        };
+        let prepared = prepare(&scene, &overrides, |_| {}).expect("scene loads");
+        let in_lanes = prepared.world.rays_in_lanes.is_some();
+        let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
+        (row_major_sums(&out.film), in_lanes)
+    };
+    let (with_lanes, used) = film(true);
+    let (through_bvh, unused) = film(false);
+    assert!(!unused, "--no-ray-lanes traces the BVH");
+    let avx512 = cfg!(target_arch = "x86_64") && has_avx512();
+    assert_eq!(
+        used, avx512,
+        "the Cornell box's 36 triangles go in lanes on AVX-512"
+    );
+    if !avx512 {
+        eprintln!("no AVX-512 on this CPU: both films come from the BVH");
+    }
+    assert!(with_lanes == through_bvh, "the films differ");
+}
+
+/// Whether this CPU has AVX-512F, which rays in lanes need.
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}

@@ -150,12 +150,14 @@ macro_rules! distance_to {
         if on_edge != 0 {
             [u, v, w] = in_double_where(on_edge, [ax, ay, bx, by, cx, cy], [u, v, w]);
         }
-        let negative = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(u, zero)
-            | _mm512_cmp_ps_mask::<_CMP_LT_OQ>(v, zero)
-            | _mm512_cmp_ps_mask::<_CMP_LT_OQ>(w, zero);
-        let positive = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(u, zero)
-            | _mm512_cmp_ps_mask::<_CMP_GT_OQ>(v, zero)
-            | _mm512_cmp_ps_mask::<_CMP_GT_OQ>(w, zero);
+        // Some edge function negative and some positive, from the lowest and the highest of
+        // the three: four instructions fewer than six comparisons. Where one is NaN the
+        // minimum or maximum may skip it, but then so is the determinant and the distance,
+        // which no comparison below accepts, as in the scalar test.
+        let negative =
+            _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_min_ps(_mm512_min_ps(u, v), w), zero);
+        let positive =
+            _mm512_cmp_ps_mask::<_CMP_GT_OQ>(_mm512_max_ps(_mm512_max_ps(u, v), w), zero);
         let det = _mm512_add_ps(_mm512_add_ps(u, v), w);
         let inside = !(negative & positive) & _mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(det, zero);
         let scaled_t = _mm512_add_ps(
