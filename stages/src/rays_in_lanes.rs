@@ -115,10 +115,13 @@ struct LaneRays<const KZ: usize> {
 }
 
 /// The watertight test of triangle `$j` of `$triangles` (a [`RaysInLanes`]) against every
-/// lane's ray of `$lanes` (a [`LaneRays`] of axis `$kz`): the distance to it and the lanes
-/// whose rays pass inside it (the distances of the others unspecified), or `None` where no
-/// ray does. A macro rather than a function: target-feature functions cannot be forced
-/// inline, and out of line the call per triangle and ray vector cost more than the test.
+/// lane's ray of `$lanes` (a [`LaneRays`] of axis `$kz`): the distance to it, the lanes
+/// whose rays pass inside its edges (the distances of the others unspecified), and the
+/// determinant, which the scalar test also requires to be non-zero. Computed for every
+/// lane whether or not any is inside: behind a branch on that, the division cost the
+/// intersect stage a fifth of its speed in mispredictions. A macro rather than a function:
+/// target-feature functions cannot be forced inline, and out of line the call per triangle
+/// and ray vector cost more than the test.
 macro_rules! distance_to {
     ($triangles:expr, $lanes:expr, $kz:expr, $j:expr) => {{
         let (triangles, lanes, j): (&RaysInLanes, &LaneRays<_>, usize) = ($triangles, $lanes, $j);
@@ -159,7 +162,7 @@ macro_rules! distance_to {
         let positive =
             _mm512_cmp_ps_mask::<_CMP_GT_OQ>(_mm512_max_ps(_mm512_max_ps(u, v), w), zero);
         let det = _mm512_add_ps(_mm512_add_ps(u, v), w);
-        let inside = !(negative & positive) & _mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(det, zero);
+        let inside = !(negative & positive);
         let scaled_t = _mm512_add_ps(
             _mm512_add_ps(
                 _mm512_mul_ps(u, _mm512_mul_ps(sz, az)),
@@ -167,7 +170,7 @@ macro_rules! distance_to {
             ),
             _mm512_mul_ps(w, _mm512_mul_ps(sz, cz)),
         );
-        (_mm512_div_ps(scaled_t, det), inside)
+        (_mm512_div_ps(scaled_t, det), inside, det)
     }};
 }
 
@@ -357,10 +360,12 @@ impl RaysInLanes {
         let mut t_best = _mm512_set1_ps(f32::INFINITY);
         let mut best = _mm512_set1_epi32(NO_HIT as i32);
         for j in 0..self.triangles.len() {
-            let (t, inside) = distance_to!(self, lanes, KZ, j);
-            let nearer = inside
-                & _mm512_cmp_ps_mask::<_CMP_GE_OQ>(t, zero)
-                & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(t, t_best);
+            // A zero determinant (the ray in the triangle's plane), which the scalar test
+            // turns away, gives a distance of ±∞ or NaN here, and no such distance is both
+            // at least 0 and below the best so far.
+            let (t, inside, _) = distance_to!(self, lanes, KZ, j);
+            let ahead = _mm512_mask_cmp_ps_mask::<_CMP_GE_OQ>(inside, t, zero);
+            let nearer = _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(ahead, t, t_best);
             t_best = _mm512_mask_mov_ps(t_best, nearer, t);
             best = _mm512_mask_mov_epi32(best, nearer, _mm512_set1_epi32(j as i32));
         }
@@ -374,8 +379,13 @@ impl RaysInLanes {
         let zero = _mm512_setzero_ps();
         let mut blocked = 0;
         for j in 0..self.triangles.len() {
-            let (t, inside) = distance_to!(self, lanes, KZ, j);
+            // Here +∞ is within a shadow ray's distance (an environment light's), so a zero
+            // determinant is turned away as the scalar test does.
+            // Independent comparisons: chained as masks of each other they made the occlude
+            // stage 1.4 % slower.
+            let (t, inside, det) = distance_to!(self, lanes, KZ, j);
             blocked |= inside
+                & _mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(det, zero)
                 & _mm512_cmp_ps_mask::<_CMP_GE_OQ>(t, zero)
                 & _mm512_cmp_ps_mask::<_CMP_LE_OQ>(t, lanes.distance);
             if blocked & lanes.live == lanes.live {
