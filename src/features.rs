@@ -86,7 +86,7 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     match &world.shadow_tree {
         ShadowTree::Occluders(..) => push(
             "occlude: triangles no shadow ray can meet",
-            "the whole scene and the camera lie on one side of them (a room's walls): shadow rays traverse a BVH of the others",
+            "the whole scene and the camera lie on one side of them (a room's walls): shadow rays are tested against the others only",
         ),
         ShadowTree::Nothing => push(
             "occlude: shadow-ray traversal",
