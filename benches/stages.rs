@@ -2,7 +2,10 @@
 //! of 4096 paths (a 16×16 tile × 16 samples, the default batch), taken through the real
 //! stages up to the wave each benchmark needs, then run again and again on copies of that
 //! wave. What the per-stage profile attributes to a stage inside a render, isolated from
-//! the others (no cache left warm by the previous stage but its own input).
+//! the others (no cache left warm by the previous stage but its own input). On a CPU with
+//! AVX-512 the Cornell box's intersect and occlude stages test its 36 triangles sixteen
+//! rays at a time instead of traversing the BVH (`wavepath_stages::rays_in_lanes`), as in
+//! a render.
 //!
 //! A second group traces the big mesh's incoherent rays (the Cornell box with the
 //! million-triangle displaced sphere of `scenes/bigmesh/`, made in memory) through the
