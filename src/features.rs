@@ -75,12 +75,7 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     if world.rays_in_lanes.is_some() {
         push("intersect: BVH traversal of secondary rays", RAY_LANES);
     }
-    let shadow_lanes = match &world.shadow_tree {
-        ShadowTree::Whole(_) => world.rays_in_lanes.is_some(),
-        ShadowTree::Occluders(..) => world.shadow_lanes.is_some(),
-        ShadowTree::Nothing => false,
-    };
-    if shadow_lanes {
+    if world.shadow_rays_in_lanes().is_some() {
         push("occlude: BVH traversal of shadow rays", RAY_LANES);
     }
     match &world.shadow_tree {

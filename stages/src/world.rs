@@ -572,11 +572,11 @@ impl World {
         distances: &[f32],
         mut blocked: impl FnMut(usize, bool),
     ) {
+        if let Some(lanes) = self.shadow_rays_in_lanes() {
+            return lanes.occluded_each(origins, directions, distances, blocked);
+        }
         match &self.shadow_tree {
             ShadowTree::Whole(_) => self.occluded_each(origins, directions, distances, blocked),
-            ShadowTree::Occluders(_, _) if let Some(lanes) = &self.shadow_lanes => {
-                lanes.occluded_each(origins, directions, distances, blocked)
-            }
             ShadowTree::Occluders(bvh, _) => {
                 bvh.occluded_each(origins, directions, distances, blocked)
             }
@@ -584,6 +584,17 @@ impl World {
                 let n = origins.len().min(directions.len()).min(distances.len());
                 (0..n).for_each(|i| blocked(i, false));
             }
+        }
+    }
+
+    /// The triangles the occlude stage tests sixteen shadow rays at a time against, if it
+    /// does: the whole scene's ([`Self::rays_in_lanes`]) where shadow rays meet every
+    /// triangle, the occluders' ([`Self::shadow_lanes`]) where the walls are left out.
+    pub fn shadow_rays_in_lanes(&self) -> Option<&RaysInLanes> {
+        match &self.shadow_tree {
+            ShadowTree::Whole(_) => self.rays_in_lanes.as_ref(),
+            ShadowTree::Occluders(..) => self.shadow_lanes.as_ref(),
+            ShadowTree::Nothing => None,
         }
     }
 
