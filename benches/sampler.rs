@@ -8,7 +8,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
-use wavepath_stages::rng::{SamplerKind, dim, sample_key, uniform2, uniform2_lanes};
+use wavepath_stages::sampling::rng::{SamplerKind, dim, sample_key, uniform2, uniform2_lanes};
 
 /// Paths per iteration: one default batch.
 const PATHS: usize = 4096;

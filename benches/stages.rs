@@ -4,7 +4,7 @@
 //! wave. What the per-stage profile attributes to a stage inside a render, isolated from
 //! the others (no cache left warm by the previous stage but its own input). On a CPU with
 //! AVX-512 the Cornell box's intersect and occlude stages test its 36 triangles sixteen
-//! rays at a time instead of traversing the BVH (`wavepath_stages::rays_in_lanes`), as in
+//! rays at a time instead of traversing the BVH (`wavepath_stages::accel::all_triangles`), as in
 //! a render.
 //!
 //! A second group traces the big mesh's incoherent rays (the Cornell box with the
@@ -21,19 +21,19 @@ use std::time::Duration;
 use wavepath::procedural::{displaced_sphere, flat_input_triangles};
 use wavepath::raybench::{Query, ray_sets};
 use wavepath::render::{Overrides, prepare};
-use wavepath_stages::accumulate::accumulate;
-use wavepath_stages::bsdf::kinds;
-use wavepath_stages::compact::compact;
 use wavepath_stages::estimator::Mis;
 use wavepath_stages::features::Features;
-use wavepath_stages::film::{FilmTile, Tile};
-use wavepath_stages::generate::{BatchSamples, generate};
-use wavepath_stages::intersect::intersect;
-use wavepath_stages::occlude::occlude;
+use wavepath_stages::film::tile::{FilmTile, Tile};
+use wavepath_stages::material::bsdf::kinds;
 use wavepath_stages::policy::PathPolicy;
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
-use wavepath_stages::rng::SamplerKind;
-use wavepath_stages::shade::shade;
+use wavepath_stages::sampling::rng::SamplerKind;
+use wavepath_stages::stage::accumulate::accumulate;
+use wavepath_stages::stage::compact::compact;
+use wavepath_stages::stage::generate::{BatchSamples, generate};
+use wavepath_stages::stage::intersect::intersect;
+use wavepath_stages::stage::occlude::occlude;
+use wavepath_stages::stage::shade::shade;
 use wavepath_stages::world::{BvhKind, World};
 
 /// The kernels the Cornell box runs: flat shading, no environment, no textures, diffuse only.

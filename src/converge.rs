@@ -7,7 +7,7 @@ use crate::pipeline::{RenderSettings, film_for, render_samples};
 use anyhow::{Context, Result, bail, ensure};
 use serde::Serialize;
 use std::time::Instant;
-use wavepath_stages::rng::SamplerKind;
+use wavepath_stages::sampling::rng::SamplerKind;
 use wavepath_stages::world::World;
 
 /// When a convergence run stops.

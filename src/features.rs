@@ -4,21 +4,20 @@
 
 use crate::pipeline::RenderSettings;
 use serde::Serialize;
-use wavepath_stages::bsdf::kinds;
-use wavepath_stages::diffuse_shade::DiffuseLanes;
+use wavepath_stages::accel::{all_triangles, camera_bins};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
+use wavepath_stages::material::bsdf::kinds;
+use wavepath_stages::stage::shade::lambertian_lanes::DiffuseLanes;
+use wavepath_stages::stage::shade::{bounce_lanes, lambertian_lanes, nee_lanes};
 use wavepath_stages::world::{ShadowTree, World};
-use wavepath_stages::{
-    camera_bins, diffuse_shade, lambertian_bounce, lambertian_nee, rays_in_lanes,
-};
 
 // The camera-bins reasons below name the block size and the triangle limit, and the
 // rays-in-lanes reason the scene limit.
 const _: () = assert!(camera_bins::BLOCK_PIXELS == 8 && camera_bins::MAX_TRIANGLES == 16);
-const _: () = assert!(rays_in_lanes::MOST_TRIANGLES == 64);
+const _: () = assert!(all_triangles::MOST_TRIANGLES == 64);
 
-/// The shade kernel of all-diffuse scenes lit by triangles ([`diffuse_shade`]).
+/// The shade kernel of all-diffuse scenes lit by triangles ([`lambertian_lanes`]).
 const DIFFUSE_STAGE: &str = "shade: the whole stage 8 vertices at a time (all-diffuse scenes)";
 
 /// The same kernel for the diffuse vertices of a scene with other materials too.
@@ -28,7 +27,7 @@ const DIFFUSE_VERTICES: &str = "shade: diffuse vertices 8 at a time beside other
 /// time beside its other materials ([`DiffuseLanes::BesideOthers`]).
 const DIFFUSE_APART: &str = "a material that is not diffuse: its diffuse (and glass) vertices run 8 at a time, the others one at a time";
 
-/// Why rays skip the BVH where they are traced in lanes ([`rays_in_lanes`]).
+/// Why rays skip the BVH where they are traced in lanes ([`all_triangles`]).
 const RAY_LANES: &str = "at most 64 triangles, on a CPU with AVX-512: 16 rays at a time test every triangle (rays in lanes)";
 
 /// A stage or kernel feature the scene's pipeline does without.
@@ -72,7 +71,7 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
         };
         push("intersect: BVH traversal of camera rays", reason);
     }
-    if world.rays_in_lanes.is_some() {
+    if world.all_triangles.is_some() {
         push("intersect: BVH traversal of secondary rays", RAY_LANES);
     }
     if world.shadow_rays_in_lanes().is_some() {
@@ -108,7 +107,7 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
     }
     let uniform_hemisphere = settings.estimator.samples_uniform_hemisphere();
     let mask = scene.kind_mask();
-    match diffuse_shade::lanes(
+    match lambertian_lanes::lanes(
         mask,
         scene.smooth,
         scene.environment,
@@ -128,12 +127,12 @@ pub fn left_out(world: &World, settings: &RenderSettings) -> Vec<LeftOut> {
         }
         DiffuseLanes::None(reason) => push(DIFFUSE_STAGE, reason),
     }
-    if let Some(reason) = lambertian_bounce::why_not(mask, scene.smooth, uniform_hemisphere) {
+    if let Some(reason) = bounce_lanes::why_not(mask, scene.smooth, uniform_hemisphere) {
         push(lanes_bounce, reason);
     }
     if !settings.estimator.has_nee() {
         push(lanes_nee, "the estimator has no NEE");
-    } else if let Some(reason) = lambertian_nee::why_not(mask, scene.environment) {
+    } else if let Some(reason) = nee_lanes::why_not(mask, scene.environment) {
         push(lanes_nee, reason);
     }
     if !scene.environment {

@@ -3,7 +3,7 @@
 use crate::compare::REL_MSE_EPSILON;
 use crate::image::Image;
 use serde::Serialize;
-use wavepath_stages::film::{FilmTile, OddSums, tiles};
+use wavepath_stages::film::tile::{FilmTile, OddSums, tiles};
 
 /// Per-pixel sums of a render, held as the tiles the workers own.
 #[derive(Clone, Debug)]

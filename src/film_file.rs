@@ -13,8 +13,8 @@
 //! One text attribute of the header, `wavepath`, records how the samples were made, a
 //! `key=value` line each: `scene_hash` (of the scene's files), `estimator`, `sampler`,
 //! `seed`, `bvh`, `camera_bins` (`off` under `--no-camera-bins`, see
-//! [`wavepath_stages::camera_bins`]), `shadow_occluders` (`off` under
-//! `--no-shadow-occluders`, see [`wavepath_stages::shadow_occluders`]),
+//! [`wavepath_stages::accel::camera_bins`]), `shadow_occluders` (`off` under
+//! `--no-shadow-occluders`, see [`wavepath_stages::accel::shadow_occluders`]),
 //! `version` (these must match for films to be added), the `sample_ranges`
 //! held (`0..4096`, or `0..8,16..24` after a merge with gaps), `spp`, `dropped`,
 //! `git_revision`, and `checksum`, a SHA-256 of the state, so that a corrupted file is
@@ -39,8 +39,8 @@ use std::collections::HashMap;
 use std::io::{BufWriter, Cursor, Read, Seek, SeekFrom, Write};
 use std::ops::Range;
 use std::path::Path;
-use wavepath_stages::exact_sum::ExactSum;
-use wavepath_stages::film::{FilmTile, Tile};
+use wavepath_stages::film::exact_sum::ExactSum;
+use wavepath_stages::film::tile::{FilmTile, Tile};
 
 const CHANNELS: [&str; 3] = ["R", "G", "B"];
 const PREFIX: &str = "wavepath.";

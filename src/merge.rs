@@ -8,7 +8,7 @@
 //! (n − 1)·2⁻⁵³·Σx² of the exact sum for n samples) but not always in the last bits: the
 //! variance layer is equal to that accuracy.
 //!
-//! [`ExactSum`]: wavepath_stages::exact_sum::ExactSum
+//! [`ExactSum`]: wavepath_stages::film::exact_sum::ExactSum
 
 use crate::film_file::{FilmState, format_ranges};
 use anyhow::{Result, bail};

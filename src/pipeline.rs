@@ -22,21 +22,21 @@ use std::marker::PhantomData;
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::time::Instant;
-use wavepath_stages::accumulate::accumulate;
-use wavepath_stages::branch::branch;
-use wavepath_stages::compact::compact;
-use wavepath_stages::escape::escape;
 use wavepath_stages::estimator::{Estimator, EstimatorKind, KernelVisitor, MAX_VERTICES};
 use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch};
-use wavepath_stages::film::FilmTile;
-use wavepath_stages::generate::{BatchSamples, generate};
-use wavepath_stages::intersect::{intersect, intersect_camera};
+use wavepath_stages::film::tile::FilmTile;
 use wavepath_stages::megakernel::{finish_paths, trace_paths};
-use wavepath_stages::occlude::occlude;
 use wavepath_stages::policy::{MAX_BRANCH_LEAVES, PathPolicy};
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
-use wavepath_stages::rng::SamplerKind;
-use wavepath_stages::shade::shade;
+use wavepath_stages::sampling::rng::SamplerKind;
+use wavepath_stages::stage::accumulate::accumulate;
+use wavepath_stages::stage::branch::branch;
+use wavepath_stages::stage::compact::compact;
+use wavepath_stages::stage::escape::escape;
+use wavepath_stages::stage::generate::{BatchSamples, generate};
+use wavepath_stages::stage::intersect::{intersect, intersect_camera};
+use wavepath_stages::stage::occlude::occlude;
+use wavepath_stages::stage::shade::shade;
 use wavepath_stages::world::World;
 
 /// Children per vertex of the `branching` estimator unless `--branching` says otherwise.
@@ -60,12 +60,30 @@ pub enum PipelineKind {
 }
 
 impl PipelineKind {
+    /// Every pipeline, in the order the CLI lists them.
+    pub const ALL: [PipelineKind; 2] = [PipelineKind::Wavefront, PipelineKind::Megakernel];
+
     /// The name used on the command line and in the stats.
     pub fn name(self) -> &'static str {
         match self {
             PipelineKind::Wavefront => "wavefront",
             PipelineKind::Megakernel => "megakernel",
         }
+    }
+}
+
+impl std::str::FromStr for PipelineKind {
+    type Err = String;
+
+    /// The pipeline of that [`PipelineKind::name`]; the error lists every name.
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                let names = Self::ALL.map(Self::name).join(", ");
+                format!("unknown pipeline `{name}` (one of {names})")
+            })
     }
 }
 
@@ -541,14 +559,14 @@ impl<E: Estimator> Specialized for WithEstimator<'_, E> {
 pub const TAIL_PATHS: usize = 128;
 
 /// [`TAIL_PATHS`] where the wavefront traces rays in lanes
-/// ([`wavepath_stages::rays_in_lanes`]) and the per-path loop, which traces one ray at a
+/// ([`wavepath_stages::accel::all_triangles`]) and the per-path loop, which traces one ray at a
 /// time, cannot: a wave's rays then cost well under half what the loop's do, and the
 /// Cornell box ran 1.024× as fast handing over at 32 as at 128 (BENCHMARKS.md, "Session 28").
 pub const TAIL_PATHS_IN_LANES: usize = 32;
 
 /// How few paths a batch of `world` has left when the per-path loop takes them over.
 pub fn tail_paths(world: &World) -> usize {
-    if world.rays_in_lanes.is_some() {
+    if world.all_triangles.is_some() {
         TAIL_PATHS_IN_LANES
     } else {
         TAIL_PATHS

@@ -4,8 +4,8 @@
 //! copied into row-major order (at 1920×1080 the copy alone is 300 MB).
 
 use crate::film::{Film, variance_of_mean};
-use wavepath_stages::exact_sum::ExactSum;
-use wavepath_stages::film::FilmTile;
+use wavepath_stages::film::exact_sum::ExactSum;
+use wavepath_stages::film::tile::FilmTile;
 
 /// One pixel's sums.
 #[derive(Clone, Copy, Debug)]
@@ -85,7 +85,7 @@ impl PixelSums for Film {
 
 impl Film {
     /// The tile holding pixel (`x`, `y`): the film's tiles are the grid
-    /// [`wavepath_stages::film::tiles`] cuts, row by row, so it follows from the coordinates.
+    /// [`wavepath_stages::film::tile::tiles`] cuts, row by row, so it follows from the coordinates.
     fn tile_at(&self, x: u32, y: u32) -> &FilmTile {
         let side = self.tile_side();
         let tiles_per_row = self.width.div_ceil(side);

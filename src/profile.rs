@@ -103,7 +103,10 @@ impl Stage {
             // Reads a radiance, updates (reads and writes) the three exact sums, the three
             // f64 sums of squares and the count.
             Stage::Accumulate => {
-                V3 + 2 * (3 * std::mem::size_of::<wavepath_stages::exact_sum::ExactSum>() + 24 + 4)
+                V3 + 2
+                    * (3 * std::mem::size_of::<wavepath_stages::film::exact_sum::ExactSum>()
+                        + 24
+                        + 4)
             }
             // One path's state, kept in registers; the radiance written at its end. (A
             // wavefront tail's paths also read their state from the queue once and their

@@ -15,10 +15,11 @@ use rayon::prelude::*;
 use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
-use wavepath_stages::intersect::intersect;
+use wavepath_stages::queue::NO_HIT;
 use wavepath_stages::queue::{HitQueue, PathQueue, ShadowItem, ShadowQueue};
-use wavepath_stages::rng::{path_key, uniform};
-use wavepath_stages::world::{NO_HIT, World};
+use wavepath_stages::sampling::rng::{path_key, uniform};
+use wavepath_stages::stage::intersect::intersect;
+use wavepath_stages::world::World;
 
 /// Which query a ray set is traced with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

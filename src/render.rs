@@ -9,8 +9,8 @@ use anyhow::{Context, Result, anyhow, bail};
 use std::path::Path;
 use std::time::Instant;
 use wavepath_stages::estimator::EstimatorKind;
-use wavepath_stages::film::FilmTile;
-use wavepath_stages::rng::SamplerKind;
+use wavepath_stages::film::tile::FilmTile;
+use wavepath_stages::sampling::rng::SamplerKind;
 use wavepath_stages::world::{BvhKind, ShadowTree, World};
 
 /// Settings the user gives on the command line, over the scene file's.
@@ -49,7 +49,7 @@ pub struct Overrides {
     /// Whether shadow rays may skip the triangles that cannot block one (default: yes).
     pub shadow_occluders: Option<bool>,
     /// Whether rays may be traced sixteen at a time against every triangle of a small scene
-    /// on a CPU with AVX-512 (default: yes; `wavepath_stages::rays_in_lanes`).
+    /// on a CPU with AVX-512 (default: yes; `wavepath_stages::accel::all_triangles`).
     pub ray_lanes: Option<bool>,
     /// When the scene's files are hashed (default: only if asked for).
     pub hashing: Hashing,
@@ -143,7 +143,7 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
         world.shadow_lanes = None;
     }
     if overrides.ray_lanes == Some(false) {
-        world.rays_in_lanes = None;
+        world.all_triangles = None;
         world.shadow_lanes = None;
     }
     let defaults = RenderSettings::default();

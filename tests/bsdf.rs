@@ -5,8 +5,8 @@
 use glam::{Vec2, Vec3};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::PI;
-use wavepath_stages::bsdf::Bsdf;
-use wavepath_stages::rng::{path_key, uniform};
+use wavepath_stages::material::bsdf::Bsdf;
+use wavepath_stages::sampling::rng::{path_key, uniform};
 
 const SAMPLES: u32 = 500_000;
 /// Significance of each chi-square test.
@@ -295,7 +295,9 @@ fn fresnel_choice_of_the_dielectric_is_the_fresnel_reflectance() {
         ior,
         transmission: Vec3::ONE,
     };
-    let f = f64::from(wavepath_stages::microfacet::fresnel_dielectric(wo.z, ior));
+    let f = f64::from(wavepath_stages::material::microfacet::fresnel_dielectric(
+        wo.z, ior,
+    ));
     let n = 200_000u32;
     let reflected = (0..n)
         .filter(|&i| {
@@ -353,7 +355,7 @@ fn albedo_by_quadrature(bsdf: &Bsdf, wo: Vec3, n: usize) -> f64 {
 
 #[test]
 fn ggx_distribution_is_normalised_and_albedo_agrees_with_quadrature() {
-    use wavepath_stages::microfacet::ggx_d;
+    use wavepath_stages::material::microfacet::ggx_d;
     for alpha in [0.1f32, 0.3, 0.8] {
         // ∫ D(m) cos θm dm = 1 over the hemisphere: D is a density of projected area.
         let n = 4000;

@@ -12,9 +12,9 @@ use std::f64::consts::PI;
 use wavepath::image::Image;
 use wavepath::pipeline::render;
 use wavepath::render::{Overrides, prepare};
-use wavepath_stages::environment::{Environment, EnvironmentMap};
 use wavepath_stages::estimator::EstimatorKind;
-use wavepath_stages::rng::{path_key, uniform};
+use wavepath_stages::light::environment::{Environment, EnvironmentMap};
+use wavepath_stages::sampling::rng::{path_key, uniform};
 
 const W: usize = 32;
 const H: usize = 16;

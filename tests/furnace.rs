@@ -169,8 +169,8 @@ fn furnace_cosine_depth_caps_equal_partial_sums() {
 #[test]
 fn lecture_per_bounce_second_moment_exceeds_one_at_rho_0_9() {
     use glam::Vec2;
-    use wavepath_stages::rng::{path_key, uniform};
-    use wavepath_stages::warp::uniform_hemisphere;
+    use wavepath_stages::sampling::rng::{path_key, uniform};
+    use wavepath_stages::sampling::warp::uniform_hemisphere;
     let (rho, p) = (0.9f64, f64::from(LECTURE_P_RR));
     let n = 400_000u32;
     let (mut sum, mut sum_sq) = (0.0f64, 0.0f64);

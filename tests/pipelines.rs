@@ -12,10 +12,10 @@ use wavepath::pipeline::{PipelineKind, render};
 use wavepath::procedural::{ObjOptions, icosphere, write_obj};
 use wavepath::profile::Stage;
 use wavepath::render::{Overrides, prepare};
-use wavepath_stages::bsdf::kinds;
-use wavepath_stages::diffuse_shade;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
+use wavepath_stages::material::bsdf::kinds;
+use wavepath_stages::stage::shade::lambertian_lanes;
 use wavepath_stages::world::BvhKind;
 
 type Sums = Vec<([f64; 3], [f64; 3], u32)>;
@@ -125,14 +125,14 @@ fn megakernel_and_general_kernels_match_the_wavefront_with_glass_and_metal() {
     assert_eq!(features.kind_mask(), kinds::ALL);
     // The specialised wavefront compared above shaded the diffuse vertices in lanes and
     // the glass and metal ones one at a time.
-    let lanes = diffuse_shade::lanes(
+    let lanes = lambertian_lanes::lanes(
         features.kind_mask(),
         features.smooth,
         features.environment,
         features.textures,
         false,
     );
-    assert_eq!(lanes, diffuse_shade::DiffuseLanes::BesideOthers);
+    assert_eq!(lanes, lambertian_lanes::DiffuseLanes::BesideOthers);
 }
 
 /// The glossy box with its glass sphere smooth-shaded from vertex normals.
@@ -251,7 +251,7 @@ fn rays_in_lanes_give_the_bvh8s_image_bit_for_bit() {
             ..Default::default()
         };
         let prepared = prepare(&scene, &overrides, |_| {}).expect("scene loads");
-        let in_lanes = prepared.world.rays_in_lanes.is_some();
+        let in_lanes = prepared.world.all_triangles.is_some();
         let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
         (row_major_sums(&out.film), in_lanes)
     };

@@ -6,7 +6,7 @@ mod common;
 use common::{furnace_of, inside_camera, inward_icosphere, render_input};
 use wavepath::pipeline::RenderSettings;
 use wavepath_stages::estimator::EstimatorKind;
-use wavepath_stages::rng::SamplerKind;
+use wavepath_stages::sampling::rng::SamplerKind;
 
 /// Samples of one pixel are deliberately not independent under Sobol, but pixels are (each
 /// has its own scramble), so the standard error comes from the spread of the pixel means.

@@ -1,14 +1,14 @@
 //! Shadow rays traced against the triangles that can block them (a room's walls left out,
-//! `wavepath_stages::shadow_occluders`) find exactly the blockers the whole scene gives.
+//! `wavepath_stages::accel::shadow_occluders`) find exactly the blockers the whole scene gives.
 
 mod common;
 
 use common::cornell_box;
 use glam::Vec3;
-use wavepath_stages::environment::Environment;
-use wavepath_stages::rng::uniform;
-use wavepath_stages::shade::SHADOW_EPSILON;
-use wavepath_stages::surface::{offset_origin, point_from_barycentric};
+use wavepath_stages::geometry::surface::SHADOW_EPSILON;
+use wavepath_stages::geometry::surface::{offset_origin, point_from_barycentric};
+use wavepath_stages::light::environment::Environment;
+use wavepath_stages::sampling::rng::uniform;
 use wavepath_stages::world::{BvhKind, ShadowTree, World};
 
 /// The Cornell box's world, built as `wavepath render` builds it.

@@ -10,11 +10,11 @@ use common::{
 use glam::{DVec3, Vec3};
 use wavepath::pipeline::{PipelineKind, RenderSettings, render};
 use wavepath::render::{Overrides, prepare};
-use wavepath_stages::accumulate::accumulate;
-use wavepath_stages::bsdf::Bsdf;
 use wavepath_stages::camera::Camera;
 use wavepath_stages::estimator::EstimatorKind;
-use wavepath_stages::film::{FilmTile, Tile};
+use wavepath_stages::film::tile::{FilmTile, Tile};
+use wavepath_stages::material::bsdf::Bsdf;
+use wavepath_stages::stage::accumulate::accumulate;
 use wavepath_stages::world::{BvhKind, InputTriangle, Material, SceneInput, World};
 
 /// Irradiance at `x` (normal `n`) from a uniform Lambertian polygon of radiance 1 (Lambert's
@@ -464,8 +464,8 @@ fn long_accumulation_keeps_a_constant_and_does_not_depend_on_order() {
     // 1e6 different samples, summed in increasing sample order and in reverse.
     let samples: Vec<Vec3> = (0..1_000_000u32)
         .map(|i| {
-            Vec3::splat(wavepath_stages::rng::uniform(
-                wavepath_stages::rng::path_key(1, 0, i),
+            Vec3::splat(wavepath_stages::sampling::rng::uniform(
+                wavepath_stages::sampling::rng::path_key(1, 0, i),
                 0,
             ))
         })

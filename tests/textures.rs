@@ -101,7 +101,7 @@ fn a_scene_without_textures_environment_or_glass_runs_none_of_them() {
     let features = wavepath_stages::features::SceneFeatures::of(&prepared.world);
     assert_eq!(
         features.kind_mask(),
-        wavepath_stages::bsdf::kinds::LAMBERTIAN,
+        wavepath_stages::material::bsdf::kinds::LAMBERTIAN,
         "the kernels are compiled for diffuse materials only"
     );
     assert!(!features.environment && !features.textures);

@@ -4,8 +4,8 @@
 use glam::{Vec2, Vec3};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::PI;
-use wavepath_stages::rng::{path_key, uniform};
-use wavepath_stages::warp::{
+use wavepath_stages::sampling::rng::{path_key, uniform};
+use wavepath_stages::sampling::warp::{
     UNIFORM_HEMISPHERE_PDF, cosine_hemisphere, cosine_hemisphere_pdf, uniform_hemisphere,
     uniform_triangle,
 };
@@ -176,7 +176,7 @@ fn uniform_triangle_is_uniform_over_the_triangle() {
 /// across neighbouring pixels and samples, are uniform on the unit square.
 #[test]
 fn counter_based_uniforms_pass_a_two_dimensional_chi_square() {
-    use wavepath_stages::rng::dim;
+    use wavepath_stages::sampling::rng::dim;
     const B: usize = 32;
     let expected = vec![1.0 / (B * B) as f64; B * B];
     type PairOfUniforms = Box<dyn Fn(u32) -> (f32, f32)>;

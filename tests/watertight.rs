@@ -6,8 +6,9 @@ mod common;
 use common::{inside_camera, inward_icosphere};
 use glam::Vec3;
 use wavepath_stages::camera::Camera;
-use wavepath_stages::rng::{path_key, uniform};
-use wavepath_stages::world::{BvhKind, Material, NO_HIT, SceneInput, World};
+use wavepath_stages::queue::NO_HIT;
+use wavepath_stages::sampling::rng::{path_key, uniform};
+use wavepath_stages::world::{BvhKind, Material, SceneInput, World};
 
 /// The closed mesh: a 5120-triangle geodesic sphere, lit from inside.
 fn closed_sphere() -> SceneInput {
@@ -58,7 +59,7 @@ fn rays_aimed_at_shared_edges_and_vertices_never_leave_a_closed_mesh() {
 
 /// The same for camera rays, which in a scene this small test the few triangles of their
 /// pixel block as cones from the pinhole instead of traversing the BVH
-/// ([`wavepath_stages::camera_bins`]): cameras all through the inside of the sphere, each
+/// ([`wavepath_stages::accel::camera_bins`]): cameras all through the inside of the sphere, each
 /// with rays aimed exactly at vertices and at points on edges of the triangles in view.
 #[test]
 fn camera_rays_aimed_at_shared_edges_and_vertices_never_leave_a_closed_mesh() {

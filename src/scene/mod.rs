@@ -11,7 +11,7 @@ use glam::Vec3;
 use hash::{Hashing, Sources};
 use std::path::{Path, PathBuf};
 use wavepath_stages::camera::Camera;
-use wavepath_stages::environment::{Environment, EnvironmentMap};
+use wavepath_stages::light::environment::{Environment, EnvironmentMap};
 use wavepath_stages::world::SceneInput;
 
 /// A loaded scene, ready to build a world from.

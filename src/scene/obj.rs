@@ -6,8 +6,8 @@ use glam::{Vec2, Vec3};
 use std::cell::RefCell;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
-use wavepath_stages::bsdf::{Bsdf, MIN_ALPHA};
-use wavepath_stages::texture::Texture;
+use wavepath_stages::material::bsdf::{Bsdf, MIN_ALPHA};
+use wavepath_stages::material::texture::Texture;
 use wavepath_stages::world::{InputTriangle, Material};
 
 /// Reflectance of the material given to faces without one (and to every face when the MTL

@@ -1,6 +1,6 @@
 //! The pinhole camera that turns film positions into primary rays.
 
-use crate::lanes3::Lanes3;
+use crate::simd::vec3x8::Lanes3;
 use glam::{DVec2, DVec3, Vec3};
 use wide::f32x8;
 

@@ -297,6 +297,21 @@ impl EstimatorKind {
     }
 }
 
+impl std::str::FromStr for EstimatorKind {
+    type Err = String;
+
+    /// The estimator of that [`EstimatorKind::name`]; the error lists every name.
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                let names = Self::ALL.map(Self::name).join(", ");
+                format!("unknown estimator `{name}` (one of {names})")
+            })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,7 +7,7 @@
 //! (`--no-specialize`) every scene runs [`General`], the kernel that handles everything
 //! with run-time tests, for A/B measurements.
 
-use crate::bsdf::{KindSet, kinds};
+use crate::material::bsdf::{KindSet, kinds};
 use crate::world::World;
 
 /// A feature set, known at compile time.

@@ -23,55 +23,24 @@
 
 #![warn(missing_docs)]
 
-pub mod accumulate;
-pub mod alias_table;
-pub mod branch;
-pub mod bsdf;
-pub mod bvh8;
+// The compiled scene and what the kernels are specialised on, then the stages and the
+// per-path loop over them; below them the concepts they are made of, from the ground up.
 pub mod camera;
-pub mod camera_bins;
-pub mod compact;
-pub mod dielectric_shade;
-pub mod diffuse_shade;
-pub mod distribution;
-pub mod environment;
-pub mod escape;
 pub mod estimator;
-pub mod exact_sum;
 pub mod features;
-pub mod film;
-pub mod generate;
-pub mod hit_lanes;
-pub mod intersect;
-pub mod lambertian_bounce;
-pub mod lambertian_nee;
-mod lane_group;
-pub mod lanes3;
-pub mod lights;
 pub mod megakernel;
-pub mod microfacet;
-pub mod occlude;
 pub mod policy;
-pub mod prefetch;
 pub mod queue;
-#[cfg(target_arch = "x86_64")]
-pub mod rays_in_lanes;
-#[cfg(not(target_arch = "x86_64"))]
-#[path = "rays_in_lanes_unavailable.rs"]
-pub mod rays_in_lanes;
-pub mod rng;
-pub mod shade;
-#[cfg(test)]
-mod shade_fixtures;
-pub mod shadow_occluders;
-pub mod sincos;
-pub mod sobol_pair;
-pub mod surface;
+pub mod stage;
+pub mod world;
+
+pub mod accel;
+pub mod film;
+pub mod geometry;
+pub mod light;
+pub mod material;
+pub mod sampling;
+pub mod simd;
+
 #[cfg(test)]
 mod test_support;
-pub mod texture;
-pub mod traversal_stack;
-pub mod triangle_packet;
-pub mod warp;
-pub mod watertight;
-pub mod world;

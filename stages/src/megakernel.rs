@@ -7,14 +7,14 @@
 //! calls in the same order per path, on the same random numbers, they must produce the
 //! same bits — a test oracle for the stage plumbing (queues, compaction, slots).
 
-use crate::bvh8::Bvh8;
-use crate::escape::escaped_radiance;
+use crate::accel::bvh8::Bvh8;
 use crate::estimator::Estimator;
 use crate::features::FeatureSet;
-use crate::generate::{BatchSamples, camera_path};
 use crate::policy::PathPolicy;
 use crate::queue::{PathItem, PathQueue};
-use crate::shade::shade_vertex;
+use crate::stage::escape::escaped_radiance;
+use crate::stage::generate::{BatchSamples, camera_path};
+use crate::stage::shade::vertex::shade_vertex;
 use crate::world::{World, bvh8_closest_hit as closest_hit};
 use glam::Vec3;
 

@@ -6,7 +6,7 @@
 //! so a test of it per path is perfectly predicted, and kernels are not compiled per policy.
 
 use crate::estimator::{Estimator, MAX_VERTICES};
-use crate::rng::{dim, uniform};
+use crate::sampling::rng::{dim, uniform};
 use glam::Vec3;
 
 /// How many paths the branching estimator may trace per camera sample at its last vertex:

@@ -8,6 +8,9 @@
 
 use glam::Vec3;
 
+/// The hit queue's triangle index of a ray that hit nothing.
+pub const NO_HIT: u32 = u32::MAX;
+
 /// Declares a fixed-capacity SoA queue and the item type pushed into it.
 macro_rules! soa_queue {
     (
@@ -128,7 +131,7 @@ soa_queue! {
         pub direction: Vec3,
         /// Product of BSDF · cos / pdf (and 1/P_RR) along the path so far.
         pub throughput: Vec3,
-        /// Product of η² over the refractions so far ([`crate::bsdf::BsdfSample::eta`]):
+        /// Product of η² over the refractions so far ([`crate::material::bsdf::BsdfSample::eta`]):
         /// Russian roulette judges `throughput` × this, which refraction leaves unchanged.
         pub eta_scale: f32,
         /// Density per solid angle of the BSDF sample that chose the current ray (0 after a
@@ -149,7 +152,7 @@ soa_queue! {
     pub struct HitQueue / HitItem {
         /// Distance along the ray to the hit (infinity for a miss).
         pub t: f32,
-        /// Triangle index in the world's BVH order ([`crate::world::NO_HIT`] for a miss).
+        /// Triangle index in the world's BVH order ([`crate::queue::NO_HIT`] for a miss).
         pub triangle: u32,
     }
 }

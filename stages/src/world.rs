@@ -1,17 +1,18 @@
 //! The compiled scene the kernels read: triangles in BVH order, the BVH, surfaces,
 //! materials, emitters and the camera.
 
-use crate::bsdf::Bsdf;
-use crate::bvh8::Bvh8;
+use crate::accel::all_triangles::RaysInLanes;
+use crate::accel::bvh8::Bvh8;
+use crate::accel::camera_bins::CameraBins;
+use crate::accel::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
+use crate::accel::shadow_occluders::{ShadowOccluders, shadow_occluders};
 use crate::camera::Camera;
-use crate::camera_bins::CameraBins;
-use crate::environment::Environment;
-use crate::lights::{LightTriangle, Lights, triangle_area};
-use crate::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
-use crate::rays_in_lanes::RaysInLanes;
-use crate::shadow_occluders::{ShadowOccluders, shadow_occluders};
-use crate::texture::Texture;
-use crate::watertight::ShearedRay;
+use crate::geometry::watertight::ShearedRay;
+use crate::light::environment::Environment;
+use crate::light::lights::{LightTriangle, Lights, triangle_area};
+use crate::material::bsdf::Bsdf;
+use crate::material::texture::Texture;
+use crate::queue::NO_HIT;
 use glam::{Vec2, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
@@ -22,9 +23,6 @@ use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
 use std::time::{Duration, Instant};
-
-/// Triangle index of a ray that hit nothing.
-pub const NO_HIT: u32 = u32::MAX;
 
 /// A surface's material: how it scatters light, and what it emits.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -83,7 +81,7 @@ pub struct SceneInput {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum BvhKind {
     /// wavepath's own 8-wide BVH with 8-lane node tests and leaves of up to 8 triangles
-    /// in 4-lane packets ([`crate::bvh8`]).
+    /// in 4-lane packets ([`crate::accel::bvh8`]).
     #[default]
     Bvh8,
     /// obvhs's compressed 8-wide BVH (Ylitie et al. 2017), traversed with SIMD node tests and
@@ -91,6 +89,35 @@ pub enum BvhKind {
     Cwbvh,
     /// obvhs's binary BVH.
     Binary,
+}
+
+impl BvhKind {
+    /// Every layout, in the order the CLI lists them.
+    pub const ALL: [BvhKind; 3] = [BvhKind::Bvh8, BvhKind::Cwbvh, BvhKind::Binary];
+
+    /// The name used on the command line and in the stats.
+    pub fn name(self) -> &'static str {
+        match self {
+            BvhKind::Bvh8 => "bvh8",
+            BvhKind::Cwbvh => "cwbvh",
+            BvhKind::Binary => "binary",
+        }
+    }
+}
+
+impl std::str::FromStr for BvhKind {
+    type Err = String;
+
+    /// The layout of that [`BvhKind::name`]; the error lists every name.
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                let names = Self::ALL.map(Self::name).join(", ");
+                format!("unknown BVH layout `{name}` (one of {names})")
+            })
+    }
 }
 
 /// The acceleration structure, in one of the layouts of [`BvhKind`].
@@ -173,16 +200,16 @@ pub struct World {
     /// emitting triangle (0 without an environment, 1 without emitting triangles).
     pub environment_selection: f32,
     /// Each pixel block's candidate triangles for camera rays, with the BVH8 layout in
-    /// scenes small enough ([`crate::camera_bins`]).
+    /// scenes small enough ([`crate::accel::camera_bins`]).
     pub camera_bins: Option<CameraBins>,
     /// Every triangle for rays traced sixteen at a time, in scenes small enough on CPUs
-    /// with AVX-512 ([`crate::rays_in_lanes`]).
-    pub rays_in_lanes: Option<RaysInLanes>,
+    /// with AVX-512 ([`crate::accel::all_triangles`]).
+    pub all_triangles: Option<RaysInLanes>,
     /// The triangles of [`ShadowTree::Occluders`] for shadow rays traced sixteen at a
     /// time, where they are few enough on a CPU with AVX-512.
     pub shadow_lanes: Option<RaysInLanes>,
     /// What shadow rays traverse: the BVH8 over the triangles that can block one, where
-    /// the scene has walls that cannot ([`crate::shadow_occluders`]).
+    /// the scene has walls that cannot ([`crate::accel::shadow_occluders`]).
     pub shadow_tree: ShadowTree,
     /// Wall time of the BVH build.
     pub build_time: Duration,
@@ -255,7 +282,7 @@ impl World {
                 // the best of 0.5, 1, 2, 3 and 6 on both the Cornell box and the big mesh.
                 collapse_traversal_cost: 2.0,
                 // A leaf must fit two packets.
-                max_prims_per_leaf: crate::bvh8::LEAF_TRIANGLES as u32,
+                max_prims_per_leaf: crate::accel::bvh8::LEAF_TRIANGLES as u32,
                 // PLOC's first three merge rounds (not two) pair each node with the cheaper
                 // of its two neighbours instead of searching six: those rounds see the most
                 // nodes, and the million-triangle builds took 10 % less time (two meshes),
@@ -303,7 +330,7 @@ impl World {
             // would not return the same distances.
             BvhKind::Cwbvh | BvhKind::Binary => None,
         };
-        let rays_in_lanes = match kind {
+        let all_triangles = match kind {
             BvhKind::Bvh8 => RaysInLanes::new(&triangles),
             BvhKind::Cwbvh | BvhKind::Binary => None,
         };
@@ -356,7 +383,7 @@ impl World {
             environment: scene.environment.clone(),
             environment_selection,
             camera_bins,
-            rays_in_lanes,
+            all_triangles,
             shadow_lanes,
             shadow_tree,
             build_time,
@@ -367,7 +394,7 @@ impl World {
 
     /// How `triangle`'s material scatters light (its texture not applied).
     #[inline(always)]
-    pub fn bsdf_of(&self, triangle: u32) -> &crate::bsdf::Bsdf {
+    pub fn bsdf_of(&self, triangle: u32) -> &crate::material::bsdf::Bsdf {
         &self.materials[self.surfaces[triangle as usize].material as usize].bsdf
     }
 
@@ -394,7 +421,7 @@ impl World {
 
     /// Closest hit of the ray from `origin` along the unit `direction`: (distance,
     /// triangle), or (∞, [`NO_HIT`]). Triangles are tested watertight
-    /// ([`crate::watertight`]), so no ray slips between two of them.
+    /// ([`crate::geometry::watertight`]), so no ray slips between two of them.
     #[inline(always)]
     pub fn closest_hit(&self, origin: Vec3, direction: Vec3) -> (f32, u32) {
         match &self.accel {
@@ -447,7 +474,7 @@ impl World {
             .min(directions.len())
             .min(t.len())
             .min(triangle.len());
-        if let Some(lanes) = &self.rays_in_lanes {
+        if let Some(lanes) = &self.all_triangles {
             return lanes.closest_hits(&origins[..n], &directions[..n], t, triangle);
         }
         match &self.accel {
@@ -509,7 +536,7 @@ impl World {
         distances: &[f32],
         mut blocked: impl FnMut(usize, bool),
     ) {
-        if let Some(lanes) = &self.rays_in_lanes {
+        if let Some(lanes) = &self.all_triangles {
             return lanes.occluded_each(origins, directions, distances, blocked);
         }
         match &self.accel {
@@ -592,7 +619,7 @@ impl World {
     /// triangle, the occluders' ([`Self::shadow_lanes`]) where the walls are left out.
     pub fn shadow_rays_in_lanes(&self) -> Option<&RaysInLanes> {
         match &self.shadow_tree {
-            ShadowTree::Whole(_) => self.rays_in_lanes.as_ref(),
+            ShadowTree::Whole(_) => self.all_triangles.as_ref(),
             ShadowTree::Occluders(..) => self.shadow_lanes.as_ref(),
             ShadowTree::Nothing => None,
         }
