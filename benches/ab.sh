@@ -3,9 +3,9 @@
 # round by round, and what is reported is the median over rounds of each round's ratio
 # (B's speed over A's), for the whole render and for each stage's time per item (from
 # --stats), so that a minute when the machine is busy slows both sides of a ratio alike.
-# Resolution: the same binary on both sides (an A/A run, BENCHMARKS.md "Session 19") gave
+# Resolution: the same binary on both sides (an A/A run, BENCHMARKS.md "How to read this file") gave
 # paths/s 1.009 (0.995-1.014) over 7 rounds, so ratios within about ±1 % are noise. On a
-# machine busy in bursts (session 20's Zen 1: rounds 0.75-1.31 apart), run 15 rounds or more
+# machine busy in bursts (rounds 0.75-1.31 apart on one Zen 1 machine), run 15 rounds or more
 # and read the "best" column beside the median.
 # Build each side into its own target directory, e.g.
 #   git stash; CARGO_TARGET_DIR=/tmp/a cargo build --release; git stash pop

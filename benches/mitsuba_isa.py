@@ -1,6 +1,6 @@
 """Run a Mitsuba 3 render script with Dr.Jit's LLVM backend compiling for another instruction
 set than the host's, to see what Mitsuba's llvm variant owes to AVX-512 (BENCHMARKS.md,
-"Session 26"). On an AVX-512 CPU Dr.Jit compiles its kernels 16 lanes wide with every
+"Mitsuba's llvm variant and AVX-512"). On an AVX-512 CPU Dr.Jit compiles its kernels 16 lanes wide with every
 AVX-512 feature; on an AVX2-only CPU, 8 lanes wide without them. This runs the second on
 the first, on the same cores:
 

@@ -5,7 +5,7 @@
 # box at the same spp, interleaved round by round, seeded by the round; every image is
 # compared with the 16384-spp reference. Prints one line per run, the medians, and each
 # wavepath configuration's paths/s and efficiency over Mitsuba llvm's in the same round
-# (issue 4's and issue 5's targets), round by round.
+# (the targets in BENCHMARKS.md), round by round.
 # usage: benches/peers.sh [rounds] [spp] [threads]
 # On a noisy machine, fewer configurations per round keep each wavepath run closer in time
 # to the Mitsuba run it is divided by: WAVEPATH_CONFIGS="mis:sobol" MITSUBA_CONFIGS="llvm_ad_rgb:independent".

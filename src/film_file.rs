@@ -408,7 +408,7 @@ fn checksum(pixels: &impl PixelSums, record: &FilmRecord<'_>) -> String {
 /// run lengths take those nearly as well as ZIP does at a fraction of its time. Re-encoding
 /// the same 1920×1080 film: RLE 0.43 s and 66 MB, ZIP (16 lines) 2.56 s and 56 MB, PIZ
 /// 2.08 s and 75 MB, uncompressed 0.38 s and 357 MB; RLE files are 8–19 % larger than ZIP's
-/// (BENCHMARKS.md, "Session 22").
+/// (BENCHMARKS.md, "Writing the EXR and PNG").
 const ENCODING: Encoding = Encoding {
     compression: Compression::RLE,
     blocks: Blocks::ScanLines,

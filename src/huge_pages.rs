@@ -4,7 +4,7 @@
 //! Loading and building a million-triangle scene touches about 420 MB of fresh memory (the
 //! OBJ parser's arrays, the world's, obvhs's PLOC buffers, the BVH8), and with 4 KiB pages
 //! each of its ~230 000 first touches is a page fault: a fifth of the CPU time of `wavepath
-//! rays` on the big mesh went to them (`perf`, BENCHMARKS.md, "Session 24"). Where the
+//! rays` on the big mesh went to them (`perf`, BENCHMARKS.md, "Huge pages"). Where the
 //! kernel's `transparent_hugepage/enabled` is `madvise` (a common default, and the benchmark
 //! machine's), memory gets 2 MiB pages only where the program asks, by `madvise
 //! (MADV_HUGEPAGE)`; glibc asks only under `GLIBC_TUNABLES=glibc.malloc.hugetlb=1`, which a

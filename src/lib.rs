@@ -9,7 +9,6 @@ pub mod atomic_file;
 pub mod checkpoint;
 pub mod compare;
 pub mod converge;
-pub mod features;
 pub mod film;
 pub mod film_channels;
 pub mod film_file;

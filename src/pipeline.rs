@@ -25,6 +25,7 @@ use std::time::Instant;
 use wavepath_stages::estimator::{Estimator, EstimatorKind, KernelVisitor, MAX_VERTICES};
 use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch};
 use wavepath_stages::film::tile::FilmTile;
+use wavepath_stages::kernels;
 use wavepath_stages::megakernel::{finish_paths, trace_paths};
 use wavepath_stages::policy::{MAX_BRANCH_LEAVES, PathPolicy};
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
@@ -393,7 +394,7 @@ pub fn render_samples(
 /// [`render_samples`] with the callback behind a pointer, so that this function, and every
 /// stage kernel instantiated under it, is compiled once, in this crate. Generic over the
 /// callback, every crate that called it with a closure compiled its own copy of all the
-/// kernels: each test binary took over two minutes to build (BENCHMARKS.md, "CI time").
+/// kernels: each test binary took over two minutes to build (BENCHMARKS.md, "Build time and code size").
 fn render_samples_with(
     world: &World,
     settings: &RenderSettings,
@@ -550,31 +551,8 @@ impl<E: Estimator> Specialized for WithEstimator<'_, E> {
     }
 }
 
-/// A batch's paths go on through the per-path loop ([`finish_paths`]) once this few are
-/// left: a wave costs every stage a call whatever its size, and on the glossy box, whose
-/// batches end in long specular chains, waves of at most 7 paths held 2.6 % of the
-/// vertices and took 10.8 % of the time, waves of 8 to 127 another 7 % for 3.3 %. Handing
-/// over at 32 paths made it 1.028× as fast, at 128 1.038×, at 512 1.036×; the Cornell box
-/// and the big mesh stayed within 1 % (BENCHMARKS.md, "Session 26").
-pub const TAIL_PATHS: usize = 128;
-
-/// [`TAIL_PATHS`] where the wavefront traces rays in lanes
-/// ([`wavepath_stages::accel::all_triangles`]) and the per-path loop, which traces one ray at a
-/// time, cannot: a wave's rays then cost well under half what the loop's do, and the
-/// Cornell box ran 1.024× as fast handing over at 32 as at 128 (BENCHMARKS.md, "Session 28").
-pub const TAIL_PATHS_IN_LANES: usize = 32;
-
-/// How few paths a batch of `world` has left when the per-path loop takes them over.
-pub fn tail_paths(world: &World) -> usize {
-    if world.all_triangles.is_some() {
-        TAIL_PATHS_IN_LANES
-    } else {
-        TAIL_PATHS
-    }
-}
-
 /// Runs one batch (samples `first .. first + samples` of every pixel of `tile`) through
-/// every stage until its last path has ended, or until at most [`tail_paths`] are left and
+/// every stage until its last path has ended, or until at most [`kernels::tail_paths`] are left and
 /// the per-path loop takes them to their ends, then into the film.
 fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     let camera_samples = b.samples();
@@ -603,7 +581,7 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
     // The per-path loop follows one continuation and traces the BVH8 only: branching
     // paths and obvhs's trees (`--bvh`) keep every wave.
     let tail_allowed = policy.branching <= 1 && world.bvh8().is_some();
-    let tail_paths = tail_paths(world);
+    let tail_paths = kernels::tail_paths(world.all_triangles.is_some());
     let mut bounce = 0;
     while !paths.is_empty() {
         let traced = paths.len();

@@ -5,9 +5,9 @@
 //! therefore summed over workers (CPU-seconds of stage work); the table divides them by
 //! the thread count to set them beside the render's wall time.
 
-use crate::features::LeftOut;
 use serde::Serialize;
 use std::time::Instant;
+use wavepath_stages::features::LeftOut;
 use wavepath_stages::megakernel::PathLoopCounts;
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
 
@@ -32,7 +32,7 @@ pub enum Stage {
     Accumulate,
     /// Everything but the film sums, one path at a time: every path under `--pipeline
     /// megakernel`, and in the wavefront a batch's last few paths
-    /// ([`crate::pipeline::tail_paths`]).
+    /// ([`wavepath_stages::kernels::tail_paths`]).
     PathLoop,
 }
 
@@ -249,7 +249,10 @@ impl Profile {
             "load_seconds": load_seconds,
             "threads": threads,
             "stages": stages,
-            "left_out": left_out,
+            "left_out": left_out
+                .iter()
+                .map(|l| serde_json::json!({"stage": l.stage, "reason": l.reason}))
+                .collect::<Vec<_>>(),
             "paths": paths,
             "rays": rays,
             "closest_rays": self.closest_rays,
@@ -275,7 +278,7 @@ impl Profile {
         for stage in Stage::ALL {
             let s = self.get(stage);
             if s.calls == 0 {
-                // Not run for this scene: `features::left_out` says why.
+                // Not run for this scene: `wavepath_stages::features::left_out` says why.
                 continue;
             }
             let seconds = s.nanos as f64 * 1e-9 / threads.max(1) as f64;

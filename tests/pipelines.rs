@@ -14,8 +14,8 @@ use wavepath::profile::Stage;
 use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
+use wavepath_stages::kernels;
 use wavepath_stages::material::bsdf::kinds;
-use wavepath_stages::stage::shade::lambertian_lanes;
 use wavepath_stages::world::BvhKind;
 
 type Sums = Vec<([f64; 3], [f64; 3], u32)>;
@@ -125,14 +125,14 @@ fn megakernel_and_general_kernels_match_the_wavefront_with_glass_and_metal() {
     assert_eq!(features.kind_mask(), kinds::ALL);
     // The specialised wavefront compared above shaded the diffuse vertices in lanes and
     // the glass and metal ones one at a time.
-    let lanes = lambertian_lanes::lanes(
+    let lanes = kernels::diffuse_lanes(
         features.kind_mask(),
         features.smooth,
         features.environment,
         features.textures,
         false,
     );
-    assert_eq!(lanes, lambertian_lanes::DiffuseLanes::BesideOthers);
+    assert_eq!(lanes, kernels::DiffuseLanes::BesideOthers);
 }
 
 /// The glossy box with its glass sphere smooth-shaded from vertex normals.

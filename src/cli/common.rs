@@ -187,3 +187,40 @@ pub fn prepare_showing_progress(scene: &Path, overrides: &Overrides) -> Result<P
         spinner.suspend(|| eprintln!("warning: {w}"))
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every value's name reads back as that value, through `FromStr` and through the
+    /// command line's parser, and an unknown name is refused by both.
+    fn names_read_back<T>()
+    where
+        T: Named + std::str::FromStr<Err = String> + PartialEq + std::fmt::Debug,
+    {
+        let cmd = clap::Command::new("test");
+        for &kind in T::ALL {
+            assert_eq!(kind.name().parse::<T>(), Ok(kind));
+            let parsed = named::<T>().parse_ref(&cmd, None, OsStr::new(kind.name()));
+            assert_eq!(parsed.ok(), Some(kind));
+        }
+        assert!("no-such-name".parse::<T>().is_err());
+        let unknown = named::<T>().parse_ref(&cmd, None, OsStr::new("no-such-name"));
+        assert!(unknown.is_err());
+    }
+
+    #[test]
+    fn every_name_reads_back_as_its_value() {
+        names_read_back::<EstimatorKind>();
+        names_read_back::<SamplerKind>();
+        names_read_back::<PipelineKind>();
+        names_read_back::<BvhKind>();
+    }
+
+    #[test]
+    fn wide_still_names_cwbvh() {
+        let cmd = clap::Command::new("test");
+        let parsed = named::<BvhKind>().parse_ref(&cmd, None, OsStr::new("wide"));
+        assert_eq!(parsed.ok(), Some(BvhKind::Cwbvh));
+    }
+}

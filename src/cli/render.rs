@@ -335,7 +335,11 @@ fn write_images(job: &Job, run: &CheckpointedRender) -> Result<Written> {
 /// Prints the per-stage profile (`--profile`) and writes it as JSON (`--stats`).
 fn write_profile(args: &RenderArgs, job: &Job, run: &CheckpointedRender) -> Result<()> {
     let (prepared, settings, output) = (&job.prepared, &job.prepared.settings, &run.cost);
-    let left_out = wavepath::features::left_out(&prepared.world, settings);
+    let left_out = wavepath_stages::features::left_out(
+        &prepared.world,
+        settings.estimator,
+        settings.specialize,
+    );
     if args.profile {
         eprint!("{}", output.profile.table(output.seconds, settings.threads));
         for l in &left_out {

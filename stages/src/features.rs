@@ -7,8 +7,10 @@
 //! (`--no-specialize`) every scene runs [`General`], the kernel that handles everything
 //! with run-time tests, for A/B measurements.
 
+use crate::estimator::EstimatorKind;
+use crate::kernels::{self, DiffuseLanes};
 use crate::material::bsdf::{KindSet, kinds};
-use crate::world::World;
+use crate::world::{ShadowTree, World};
 
 /// A feature set, known at compile time.
 /// The [`kinds`] of BSDF present are its [`KindSet`] mask.
@@ -153,6 +155,160 @@ fn with_textures<S: Specialized, const SMOOTH: bool, const ENV: bool, const TEX:
         OPAQUE => code.run::<Features<SMOOTH, ENV, TEX, OPAQUE>>(),
         _ => code.run::<Features<SMOOTH, ENV, TEX, { kinds::ALL }>>(),
     }
+}
+
+/// A stage or kernel feature a scene's pipeline does without, and why; `--profile` and
+/// the stats JSON list them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LeftOut {
+    /// The stage or feature.
+    pub stage: &'static str,
+    /// Why the scene does not need it.
+    pub reason: String,
+}
+
+/// The shade kernel of all-diffuse scenes lit by triangles.
+const DIFFUSE_STAGE: &str = "shade: the whole stage 8 vertices at a time (all-diffuse scenes)";
+/// The same kernel for the diffuse vertices of a scene with other materials too.
+const DIFFUSE_VERTICES: &str = "shade: diffuse vertices 8 at a time beside other materials";
+/// The NEE lane kernel.
+const NEE_LANES: &str = "shade: NEE of diffuse vertices in 8 lanes";
+/// The continuation lane kernel.
+const BOUNCE_LANES: &str = "shade: continuations of diffuse vertices in 8 lanes";
+
+/// Everything `world`'s pipeline leaves out under `estimator`, each with the reason its
+/// kernel choice gives ([`crate::kernels`]); with `specialize` false (the general
+/// kernels, `--no-specialize`) only the stages that do not run.
+pub fn left_out(world: &World, estimator: EstimatorKind, specialize: bool) -> Vec<LeftOut> {
+    let scene = SceneFeatures::of(world);
+    let mut out = Vec::new();
+    let mut push = |stage, reason: &str| {
+        out.push(LeftOut {
+            stage,
+            reason: reason.to_owned(),
+        })
+    };
+    if estimator != EstimatorKind::Branching {
+        push(
+            "branch",
+            "one continuation per vertex (not the branching estimator)",
+        );
+    }
+    if !scene.environment {
+        push(
+            "escape",
+            "no environment light: rays that leave the scene just end",
+        );
+    }
+    if !world.lights.needs_selection() {
+        push(
+            "shade: light selection",
+            "at most one light patch (a triangle, or two forming a parallelogram): nothing to choose",
+        );
+    }
+    if let Some(bins) = &world.camera_bins {
+        let reason = kernels::camera_bins_reason(bins.counts().over == 0);
+        push("intersect: BVH traversal of camera rays", &reason);
+    }
+    if world.all_triangles.is_some() {
+        push(
+            "intersect: BVH traversal of secondary rays",
+            &kernels::rays_in_lanes_reason(),
+        );
+    }
+    if world.shadow_rays_in_lanes().is_some() {
+        push(
+            "occlude: BVH traversal of shadow rays",
+            &kernels::rays_in_lanes_reason(),
+        );
+    }
+    match &world.shadow_tree {
+        ShadowTree::Occluders(..) => push(
+            "occlude: triangles no shadow ray can meet",
+            "the whole scene and the camera lie on one side of them (a room's walls): shadow rays are tested against the others only",
+        ),
+        ShadowTree::Nothing => push(
+            "occlude: shadow-ray traversal",
+            "every triangle has the whole scene and the camera on one side: nothing can block a shadow ray",
+        ),
+        ShadowTree::Whole(_) => {}
+    }
+    if !specialize {
+        push(
+            DIFFUSE_STAGE,
+            "general kernels (--no-specialize): vertices are walked one at a time",
+        );
+        push(
+            NEE_LANES,
+            "general kernels (--no-specialize): NEE is scalar",
+        );
+        push(
+            BOUNCE_LANES,
+            "general kernels (--no-specialize): continuations are scalar",
+        );
+        return out;
+    }
+    let uniform_hemisphere = estimator.samples_uniform_hemisphere();
+    let mask = scene.kind_mask();
+    match kernels::diffuse_lanes(
+        mask,
+        scene.smooth,
+        scene.environment,
+        scene.textures,
+        uniform_hemisphere,
+    ) {
+        DiffuseLanes::All => push(
+            "shade: one vertex at a time",
+            "every material diffuse, lit by triangles: the whole stage runs 8 vertices at a time",
+        ),
+        DiffuseLanes::BesideOthers => push(
+            DIFFUSE_STAGE,
+            "a material that is not diffuse: its diffuse (and glass) vertices run 8 at a time, the others one at a time",
+        ),
+        DiffuseLanes::None(reason) if mask != kinds::LAMBERTIAN => {
+            push(DIFFUSE_STAGE, "a material that is not diffuse");
+            if kinds::has(mask, kinds::LAMBERTIAN) {
+                push(DIFFUSE_VERTICES, reason);
+            }
+        }
+        DiffuseLanes::None(reason) => push(DIFFUSE_STAGE, reason),
+    }
+    if let Some(reason) = kernels::why_bounce_is_scalar(mask, scene.smooth, uniform_hemisphere) {
+        push(BOUNCE_LANES, reason);
+    }
+    if !estimator.has_nee() {
+        push(NEE_LANES, "the estimator has no NEE");
+    } else if let Some(reason) = kernels::why_nee_is_scalar(mask, scene.environment) {
+        push(NEE_LANES, reason);
+    }
+    if !scene.environment {
+        push(
+            "shade: environment light samples",
+            "no environment light (compiled out)",
+        );
+    }
+    if !scene.textures {
+        push(
+            "shade: texture lookups",
+            "no textured material (compiled out)",
+        );
+    }
+    if !scene.smooth {
+        push("shade: smooth shading", "no vertex normals (compiled out)");
+    }
+    if !kinds::has(mask, kinds::DIELECTRIC) {
+        push(
+            "shade: dielectric (glass) scattering",
+            "no glass material (compiled out)",
+        );
+    }
+    if mask == kinds::LAMBERTIAN {
+        push(
+            "shade: mirror, conductor and plastic BSDFs",
+            "only diffuse materials (compiled out)",
+        );
+    }
+    out
 }
 
 #[cfg(test)]

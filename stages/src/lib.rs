@@ -28,6 +28,7 @@
 pub mod camera;
 pub mod estimator;
 pub mod features;
+pub mod kernels;
 pub mod megakernel;
 pub mod policy;
 pub mod queue;

@@ -46,7 +46,7 @@ pub struct PathLoopCounts {
 /// inlined beside it, each of the loop's specialised copies (about 120) held six more
 /// traversals, half of the binary's code and of the release build's time; with them as
 /// calls, the loop kept its registers across those calls and ran 2.7 % slower
-/// (BENCHMARKS.md, "Session 26").
+/// (BENCHMARKS.md, "Build time and code size").
 ///
 /// # Panics
 /// If `world` was built with one of obvhs's trees ([`World::bvh8`] is `None`); the caller
@@ -94,7 +94,7 @@ enum Start<'a> {
 /// The per-path loop over the paths `start` names. One function for both starts, out of
 /// line, so that each estimator and feature set compiles the loop once: with the loop
 /// inlined into [`trace_paths`] and [`finish_paths`] alike, the release build took 30 s
-/// longer here (BENCHMARKS.md, "Session 26"); a call per path instead cost the loop 7 %.
+/// longer here (BENCHMARKS.md, "Build time and code size"); a call per path instead cost the loop 7 %.
 #[inline(never)]
 fn run<E: Estimator, F: FeatureSet>(
     world: &World,

@@ -6,7 +6,7 @@
 //! `len` marks the live prefix. Stages index fields directly: a kernel touches only the
 //! arrays it needs, which is the point of SoA.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 /// The hit queue's triangle index of a ray that hit nothing.
 pub const NO_HIT: u32 = u32::MAX;
@@ -121,6 +121,127 @@ pub fn group_of_eight<T: Copy>(values: &[T], start: usize, live: usize) -> [T; 8
         _ => std::array::from_fn(|lane| values[start + lane.min(live - 1)]),
     }
 }
+
+/// How a fixed-size lane batch ([`soa_batch!`]) stores one field: a scalar as `[T; N]`, a
+/// vector as one `[f32; N]` per coordinate, so that a lane kernel loads eight lanes of one
+/// coordinate with one load.
+pub trait Column: Copy {
+    /// The storage of `N` values.
+    type Of<const N: usize>;
+    /// `N` zeros.
+    fn zeros<const N: usize>() -> Self::Of<N>;
+    /// Writes `value` at index `i`.
+    fn store<const N: usize>(column: &mut Self::Of<N>, i: usize, value: Self);
+}
+
+impl Column for f32 {
+    type Of<const N: usize> = [f32; N];
+    fn zeros<const N: usize>() -> [f32; N] {
+        [0.0; N]
+    }
+    #[inline(always)]
+    fn store<const N: usize>(column: &mut [f32; N], i: usize, value: f32) {
+        column[i] = value;
+    }
+}
+
+impl Column for u32 {
+    type Of<const N: usize> = [u32; N];
+    fn zeros<const N: usize>() -> [u32; N] {
+        [0; N]
+    }
+    #[inline(always)]
+    fn store<const N: usize>(column: &mut [u32; N], i: usize, value: u32) {
+        column[i] = value;
+    }
+}
+
+impl Column for Vec2 {
+    type Of<const N: usize> = [[f32; N]; 2];
+    fn zeros<const N: usize>() -> [[f32; N]; 2] {
+        [[0.0; N]; 2]
+    }
+    #[inline(always)]
+    fn store<const N: usize>(column: &mut [[f32; N]; 2], i: usize, value: Vec2) {
+        column[0][i] = value.x;
+        column[1][i] = value.y;
+    }
+}
+
+impl Column for Vec3 {
+    type Of<const N: usize> = [[f32; N]; 3];
+    fn zeros<const N: usize>() -> [[f32; N]; 3] {
+        [[0.0; N]; 3]
+    }
+    #[inline(always)]
+    fn store<const N: usize>(column: &mut [[f32; N]; 3], i: usize, value: Vec3) {
+        for axis in 0..3 {
+            column[axis][i] = value[axis];
+        }
+    }
+}
+
+/// Declares a fixed-capacity SoA lane batch and the item type pushed into it: the shade
+/// stage's small L1-sized batches that a lane kernel flushes, as [`soa_queue!`] declares the
+/// queues (one declaration, so the item and its columns cannot drift apart). The fields
+/// stay private to the declaring module, whose kernel reads them column by column.
+macro_rules! soa_batch {
+    (
+        $(#[$batch_meta:meta])*
+        pub struct $batch:ident / $item:ident [$capacity:expr] {
+            $( $(#[$field_meta:meta])* pub $field:ident : $ty:ty ),* $(,)?
+        }
+    ) => {
+        $(#[$batch_meta])*
+        pub struct $batch {
+            len: usize,
+            $( $field: <$ty as $crate::queue::Column>::Of<{ $capacity }>, )*
+        }
+
+        #[doc = concat!("One element of a [`", stringify!($batch), "`], for pushing.")]
+        #[derive(Clone, Copy, Debug)]
+        pub struct $item {
+            $( $(#[$field_meta])* pub $field: $ty, )*
+        }
+
+        impl Default for $batch {
+            fn default() -> Self {
+                Self::new()
+            }
+        }
+
+        impl $batch {
+            /// An empty batch.
+            pub fn new() -> Self {
+                Self {
+                    len: 0,
+                    $( $field: <$ty as $crate::queue::Column>::zeros::<{ $capacity }>(), )*
+                }
+            }
+
+            /// Whether the batch must be flushed before the next push.
+            #[inline(always)]
+            pub fn is_full(&self) -> bool {
+                self.len == $capacity
+            }
+
+            /// Whether the batch holds no item.
+            #[inline(always)]
+            pub fn is_empty(&self) -> bool {
+                self.len == 0
+            }
+
+            /// Adds an item (the batch must not be full).
+            #[inline(always)]
+            pub fn push(&mut self, item: $item) {
+                let i = self.len;
+                $( <$ty as $crate::queue::Column>::store(&mut self.$field, i, item.$field); )*
+                self.len = i + 1;
+            }
+        }
+    };
+}
+pub(crate) use soa_batch;
 
 soa_queue! {
     /// The paths in flight: the ray each one traces next and what it carries.

@@ -8,6 +8,7 @@ use crate::accel::prefetch::{WORTH_ABOVE_BYTES, prefetch_lines};
 use crate::accel::shadow_occluders::{ShadowOccluders, shadow_occluders};
 use crate::camera::Camera;
 use crate::geometry::watertight::ShearedRay;
+use crate::kernels::{self, ShadowTreeKind};
 use crate::light::environment::Environment;
 use crate::light::lights::{LightTriangle, Lights, triangle_area};
 use crate::material::bsdf::Bsdf;
@@ -141,6 +142,17 @@ pub enum ShadowTree {
     Occluders(Bvh8, usize),
     /// No triangle can block a shadow ray (an empty room lit by its own walls).
     Nothing,
+}
+
+impl ShadowTree {
+    /// Which of the three it is, for the kernel choices ([`kernels::ShadowTreeKind`]).
+    pub fn kind(&self) -> ShadowTreeKind {
+        match self {
+            ShadowTree::Whole(_) => ShadowTreeKind::Whole,
+            ShadowTree::Occluders(..) => ShadowTreeKind::Occluders,
+            ShadowTree::Nothing => ShadowTreeKind::Nothing,
+        }
+    }
 }
 
 /// Per-triangle shading data, in BVH order.
@@ -287,7 +299,7 @@ impl World {
                 // of its two neighbours instead of searching six: those rounds see the most
                 // nodes, and the million-triangle builds took 10 % less time (two meshes),
                 // while traversal instructions moved by -1.5 % to +1.8 % over six scenes,
-                // about nothing on average (BENCHMARKS.md, "Session 24").
+                // about nothing on average (BENCHMARKS.md, "BVH build").
                 search_depth_threshold: 3,
                 ..BvhBuildParams::fast_build()
             },
@@ -615,14 +627,13 @@ impl World {
     }
 
     /// The triangles the occlude stage tests sixteen shadow rays at a time against, if it
-    /// does: the whole scene's ([`Self::rays_in_lanes`]) where shadow rays meet every
-    /// triangle, the occluders' ([`Self::shadow_lanes`]) where the walls are left out.
+    /// does ([`kernels::shadow_rays_in_lanes`]).
     pub fn shadow_rays_in_lanes(&self) -> Option<&RaysInLanes> {
-        match &self.shadow_tree {
-            ShadowTree::Whole(_) => self.all_triangles.as_ref(),
-            ShadowTree::Occluders(..) => self.shadow_lanes.as_ref(),
-            ShadowTree::Nothing => None,
-        }
+        kernels::shadow_rays_in_lanes(
+            self.shadow_tree.kind(),
+            self.all_triangles.as_ref(),
+            self.shadow_lanes.as_ref(),
+        )
     }
 
     /// How many triangles shadow rays leave out ([`Self::shadow_tree`]).

@@ -5,13 +5,13 @@
 //! In a scene this small the BVH8 culls little and most of a traversal is bookkeeping
 //! that does not vectorise: of the ≈ 525 instructions a Cornell-box secondary ray took
 //! through it, ≈ 80 were triangle tests, the rest ray setup, node tests, child ordering and
-//! the stack (callgrind, BENCHMARKS.md "Session 27"). Here the queue's rays are grouped by
+//! the stack (callgrind, BENCHMARKS.md "BVH8 and the traversal"). Here the queue's rays are grouped by
 //! the axis their direction is largest along (the axis Woop et al.'s test shears to),
 //! sixteen of a group share a vector of lanes, and every triangle is broadcast to all of
 //! them: straight-line SIMD arithmetic with the hit decisions in mask registers, and no
 //! branch on the data but the rare exact-edge fallback. On the Cornell box the intersect
-//! stage runs 2.2× as fast and the occlude stage 1.4× (BENCHMARKS.md, "Session 28").
-//! Session 21's try of the same shape at 8 AVX2 lanes, dividing only where some lane was
+//! stage runs 2.2× as fast and the occlude stage 1.4× (BENCHMARKS.md, "Rays in lanes").
+//! An earlier try of the same shape at 8 AVX2 lanes, dividing only where some lane was
 //! inside, was slower than the BVH8: what makes it pay is sixteen lanes, mask registers,
 //! and the division done unconditionally rather than behind a branch that mispredicts.
 //! The kernels are `unsafe` for that measured reason: AVX-512 intrinsics, chosen at run
@@ -29,14 +29,11 @@
 //! (distance, triangle index), as the BVH8's traversal reports it, so the two give the same
 //! hits and the same images.
 
+use crate::kernels::rays_in_lanes;
 use crate::queue::NO_HIT;
 use glam::Vec3;
 use obvhs::triangle::Triangle;
 use std::arch::x86_64::*;
-
-/// The most triangles a scene may have for its rays to be traced in lanes: each ray tests
-/// every triangle, so the cost grows with the scene where a BVH's barely does.
-pub const MOST_TRIANGLES: usize = 64;
 
 /// Rays per lane vector.
 const LANES: usize = 16;
@@ -175,10 +172,10 @@ macro_rules! distance_to {
 }
 
 impl RaysInLanes {
-    /// The triangles of `triangles` for rays in lanes, if this CPU has AVX-512 and there
-    /// are at most [`MOST_TRIANGLES`] of them; `None` otherwise (the BVH8 traces them).
+    /// The triangles of `triangles` for rays in lanes, where [`rays_in_lanes`] chooses it;
+    /// `None` otherwise (the BVH8 traces them).
     pub fn new(triangles: &[Triangle]) -> Option<Self> {
-        if triangles.is_empty() || triangles.len() > MOST_TRIANGLES || !has_avx512() {
+        if triangles.is_empty() || rays_in_lanes(triangles.len(), has_avx512()).is_err() {
             return None;
         }
         let coordinates = |t: &Triangle| {
@@ -686,10 +683,10 @@ mod tests {
     fn only_scenes_of_at_most_most_triangles_are_traced_in_lanes() {
         let triangles = |n| world_of(&soup(n, 8)).triangles;
         assert_eq!(
-            RaysInLanes::new(&triangles(MOST_TRIANGLES)).is_some(),
+            RaysInLanes::new(&triangles(crate::kernels::MOST_TRIANGLES)).is_some(),
             has_avx512()
         );
-        assert!(RaysInLanes::new(&triangles(MOST_TRIANGLES + 1)).is_none());
+        assert!(RaysInLanes::new(&triangles(crate::kernels::MOST_TRIANGLES + 1)).is_none());
         assert!(RaysInLanes::new(&[]).is_none());
     }
 }

@@ -4,10 +4,6 @@
 use glam::Vec3;
 use obvhs::triangle::Triangle;
 
-/// The most triangles a scene may have for its rays to be traced in lanes (there are none
-/// on this architecture).
-pub const MOST_TRIANGLES: usize = 64;
-
 /// Rays in lanes, which this architecture does not have: [`RaysInLanes::new`] is always
 /// `None`, so no value exists.
 #[derive(Clone, Debug)]

@@ -47,12 +47,7 @@ use glam::{DVec2, DVec3, Vec3};
 use obvhs::triangle::Triangle;
 use wide::f32x8;
 
-/// Pixels per side of a block.
-pub const BLOCK_PIXELS: u32 = 8;
-
-/// A block with more candidate triangles than this traces its camera rays through the BVH:
-/// two packets are about what one traversal of a small scene costs.
-pub const MAX_TRIANGLES: usize = 16;
+pub use crate::kernels::{BIN_BLOCK_PIXELS as BLOCK_PIXELS, BIN_MOST_TRIANGLES as MAX_TRIANGLES};
 
 /// Scenes with more triangles than this are not binned: most of their blocks would be over
 /// [`MAX_TRIANGLES`], and binning them would cost more load time than it saves.

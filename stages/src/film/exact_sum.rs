@@ -27,7 +27,7 @@ impl ExactSum {
     /// Adds `value` exactly. Must be finite (the accumulate stage drops NaN and infinities
     /// before they get here); a NaN or infinity is ignored.
     // Always inlined: as a call per channel the accumulate stage was 1.19× slower
-    // (BENCHMARKS.md, "Session 19").
+    // (BENCHMARKS.md, "Exact sums and checkpoints").
     #[inline(always)]
     pub fn add_f32(&mut self, value: f32) {
         let bits = value.to_bits();

@@ -79,7 +79,7 @@ pub fn hit_point(v: [Vec3; 3], origin: Vec3, direction: Vec3) -> SurfacePoint {
 
 /// Twice the largest [`edge_margin`]: a point whose barycentrics are all at least this far
 /// from 0 is left where it is, so only hits this close to an edge pay for the margin (it
-/// made the per-path loop 7 % slower when every hit paid, session 17). Clamping such a
+/// made the per-path loop 7 % slower when every hit paid). Clamping such a
 /// point to the margin changes none of its bits, so the lanes, which clamp a whole group
 /// if any of its points is near an edge, give the same points.
 pub const NEAR_EDGE: f32 = 4.0 * EXTENT_ULPS * f32::EPSILON;
@@ -91,7 +91,7 @@ pub const NEAR_EDGE: f32 = 4.0 * EXTENT_ULPS * f32::EPSILON;
 /// A hit exactly on the edge where two walls meet lies on both walls' planes, and its
 /// origin, offset along its own wall's normal only ([`offset_origin`]), stayed on the
 /// other's: the next ray met that wall at t = 0 from behind, turned outwards and left a
-/// closed box (`tests/furnace.rs`: 1 of the 1.3·10⁶ rays of its `lecture` run, session 17).
+/// closed box (`tests/furnace.rs`: 1 of the 1.3·10⁶ rays of its `lecture` run).
 /// Kept twice the normal offset's margin from the edge (on a well-shaped triangle, whose
 /// altitudes are about its extent), the origin stays off a neighbour's plane for corners
 /// down to about 30°. The margin is of the same scale as that offset, not of the triangle's

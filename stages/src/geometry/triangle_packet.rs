@@ -213,7 +213,7 @@ impl<V: Lanes> PacketRay<V> {
         if inside.to_bitmask() & filled == 0 {
             // The ray passes outside every triangle: no distance to divide out. The
             // division is the test's longest latency; skipping it made occlusion 6 % faster
-            // on Zen 1 (BENCHMARKS.md, "Session 20"), with the same hits.
+            // on Zen 1 (BENCHMARKS.md, "BVH8 and the traversal"), with the same hits.
             return (det, 0);
         }
         let scaled_t = u * (sz * az) + v * (sz * bz) + w * (sz * cz);

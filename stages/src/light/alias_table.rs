@@ -5,7 +5,7 @@
 //! Next-event estimation picks one emitter per shadow ray in proportion to its power. A
 //! binary search of the cumulative powers is a chain of log₂ n dependent loads: in
 //! veach-mis, whose four spherical lights are 1 280 triangles, that search was a fifth of
-//! the shade stage's time (BENCHMARKS.md, "Session 27"). The alias table splits the n
+//! the shade stage's time (BENCHMARKS.md, "Light selection"). The alias table splits the n
 //! outcomes into n equal buckets, each holding at most two outcomes: one number picks the
 //! bucket, its fraction picks between the bucket's own outcome and its alias. One load.
 

@@ -138,7 +138,7 @@ fn independent(key: u64, dim: u32) -> f32 {
 /// The hash of (key, pair of dimensions) whose two 24-bit halves ([`half`]) are the pair's
 /// two independent numbers. One hash per pair rather than per dimension: on AVX2 a 64-bit
 /// multiply is three 32-bit ones, and the hashes were some 14 % of the diffuse shade
-/// stage's samples (`perf`, BENCHMARKS.md, session 17). The finalizer's output passes
+/// stage's samples (`perf`, BENCHMARKS.md, "The shade stage's lane kernels"). The finalizer's output passes
 /// BigCrush as a whole word, so two disjoint fields of it are as independent as two words
 /// (`tests`: 2D histogram and correlation of pairs).
 #[inline(always)]
@@ -177,7 +177,7 @@ pub fn uniform2(key: u64, dim: u32) -> [f32; 2] {
 pub fn uniform2_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
     // Loops, not `[T; 8]::map`: the maps' closures were sometimes left out of line, as
     // calls in the shade stage's lanes, depending on what else the crate held (a 6 % slower
-    // shade stage after an unrelated change, BENCHMARKS.md "Session 18").
+    // shade stage after an unrelated change, BENCHMARKS.md "The shade stage's lane kernels").
     let mut from_sequence_lanes = 0u32;
     for (lane, &key) in keys.iter().enumerate() {
         from_sequence_lanes |= u32::from(from_sequence(key, dim)) << lane;
@@ -215,7 +215,7 @@ fn mixed_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
 /// [`uniform2_lanes`] where every lane's numbers come from the sequence. Out of line: with
 /// this inlined into the caller and no branch of its own for independent lanes, the
 /// independent sampler's shade stage, which never runs it, was 13 % slower (BENCHMARKS.md,
-/// session 13); out of line and with that branch it is as fast as before.
+/// "Samplers"); out of line and with that branch it is as fast as before.
 #[inline(never)]
 fn sobol_lanes(keys: &[u64; 8], dim: u32) -> [f32x8; 2] {
     let (pair, _) = dim::pair(dim);

@@ -32,7 +32,7 @@ pub fn accumulate(finished: &[Vec3], first_sample: u32, film: &mut FilmTile) -> 
         }
         // The odd half in a pass of its own, which tests finiteness again: with it inside the
         // loop above (one test per sample) the stage was 1.21× slower (BENCHMARKS.md,
-        // "Session 19").
+        // "Exact sums and checkpoints").
         if let Some(halves) = film.odd.as_mut().filter(|_| odd) {
             let odd_sums = halves.sum.iter_mut().zip(halves.count.iter_mut());
             for (radiance, (sum, count)) in samples.iter().zip(odd_sums) {

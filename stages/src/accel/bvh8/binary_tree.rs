@@ -8,7 +8,7 @@
 //! when its triangles fit a leaf and the SAH says one box costs no more than two. Deciding
 //! here, instead of letting obvhs rewrite its tree, skips that rewrite: on the
 //! million-triangle mesh obvhs's collapse took 215–310 ms of a 0.9–1.1 s build (two cores of
-//! session 23's Skylake-SP), spent in an atomic counter per node, two prefix sums, a copy of
+//! a Skylake-SP), spent in an atomic counter per node, two prefix sums, a copy of
 //! every node and index, and a recount of every parent; deciding takes one walk of the tree
 //! that writes a byte per node. The wide BVH is the same, bit for bit (`tests` below).
 

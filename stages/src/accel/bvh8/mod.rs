@@ -15,7 +15,7 @@
 //! instead of 11½.
 //! obvhs's compressed CWBVH (Ylitie et al. 2017) quantises boxes to 8 bits and decodes them
 //! on every visit, and tests its leaves' triangles one at a time; on a CPU with 8-wide
-//! vectors both cost more than they save (BENCHMARKS.md, "wavepath's own BVH8").
+//! vectors both cost more than they save (BENCHMARKS.md, "BVH8 and the traversal").
 //!
 //! Memory. A million-triangle mesh's nodes (10 MB) and packets (58 MB) do not fit a core's
 //! L2, and each node visit would wait on a load the previous visit decided; so in trees

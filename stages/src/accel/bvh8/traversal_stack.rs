@@ -4,7 +4,7 @@
 //! `StackStack` default-initialises its whole array at every start, 512 bytes for 64
 //! entries. This one leaves its slots uninitialised until pushed: 3.15 against 3.04 M
 //! paths/s on the Cornell box (medians of 5 interleaved rounds, faster in 4 of them;
-//! BENCHMARKS.md, "wavepath's own BVH8").
+//! BENCHMARKS.md, "BVH8 and the traversal").
 
 use obvhs::faststack::FastStack;
 use std::mem::MaybeUninit;

@@ -16,6 +16,7 @@
 //! bit-identical to the per-path loop's (`tests/pipelines.rs`).
 
 use crate::queue::PathQueue;
+use crate::queue::soa_batch;
 use crate::sampling::sincos::sin_cos_quarter_lanes;
 use crate::simd::vec3x8::{
     Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin, orthonormal_basis,
@@ -30,118 +31,33 @@ pub const CAPACITY: usize = 64;
 
 const LANES: usize = 8;
 
-/// Whether shade kernels compiled for the BSDF kinds `kinds` (a [`crate::material::bsdf::kinds`]
-/// mask), with or without vertex normals (`smooth`), and for an estimator that samples the
-/// BSDF or the uniform hemisphere (`uniform_hemisphere`), hand the continuations of their
-/// Lambertian vertices to this kernel: wherever there are Lambertian materials, no vertex
-/// normals (whose check against the true surface stays in the scalar code) and directions
-/// follow the BSDF. In scenes with other materials too, only the Lambertian vertices come
-/// here; the order in which paths get their continuations does not matter, since each
-/// vertex writes only its own path.
-pub const fn applies(kinds: u8, smooth: bool, uniform_hemisphere: bool) -> bool {
-    why_not(kinds, smooth, uniform_hemisphere).is_none()
-}
-
-/// Why [`applies`] does not hold for these inputs (`None` where it does), as `--profile`
-/// reports it.
-pub const fn why_not(kinds: u8, smooth: bool, uniform_hemisphere: bool) -> Option<&'static str> {
-    if !crate::material::bsdf::kinds::has(kinds, crate::material::bsdf::kinds::LAMBERTIAN) {
-        Some("no diffuse material")
-    } else if smooth {
-        Some("vertex normals: continuations are scalar")
-    } else if uniform_hemisphere {
-        Some("the estimator samples the uniform hemisphere: continuations are scalar")
-    } else {
-        None
-    }
-}
-
-/// What the continuation of one diffuse vertex needs.
-#[derive(Clone, Copy, Debug)]
-pub struct BounceJob {
-    /// The path's index in the path queue, where its continuation goes.
-    pub path: u32,
-    /// The shading point ([`crate::geometry::surface::SurfacePoint`]).
-    pub position: Vec3,
-    /// Per-coordinate bound on the position's rounding error.
-    pub error: Vec3,
-    /// The point's triangle's extent.
-    pub extent: f32,
-    /// The geometric normal on the side the ray arrived from, which is also the shading
-    /// normal (no vertex normals).
-    pub normal: Vec3,
-    /// cos θ of the outgoing direction in the shading frame.
-    pub wo_z: f32,
-    /// The Lambertian reflectance (after any texture).
-    pub reflectance: Vec3,
-    /// The path's throughput before this vertex.
-    pub throughput: Vec3,
-    /// The uniform numbers that choose the direction.
-    pub u: Vec2,
-}
-
-/// Diffuse vertices waiting for their continuations, structure-of-arrays.
-pub struct BounceBatch {
-    len: usize,
-    path: [u32; CAPACITY],
-    position: [[f32; CAPACITY]; 3],
-    error: [[f32; CAPACITY]; 3],
-    extent: [f32; CAPACITY],
-    normal: [[f32; CAPACITY]; 3],
-    wo_z: [f32; CAPACITY],
-    reflectance: [[f32; CAPACITY]; 3],
-    throughput: [[f32; CAPACITY]; 3],
-    u: [[f32; CAPACITY]; 2],
-}
-
-impl Default for BounceBatch {
-    fn default() -> Self {
-        Self::new()
+soa_batch! {
+    /// Diffuse vertices waiting for their continuations, structure-of-arrays: one
+    /// [`BounceJob`] (what the continuation of one diffuse vertex needs) per push.
+    pub struct BounceBatch / BounceJob [CAPACITY] {
+        /// The path's index in the path queue, where its continuation goes.
+        pub path: u32,
+        /// The shading point ([`crate::geometry::surface::SurfacePoint`]).
+        pub position: Vec3,
+        /// Per-coordinate bound on the position's rounding error.
+        pub error: Vec3,
+        /// The point's triangle's extent.
+        pub extent: f32,
+        /// The geometric normal on the side the ray arrived from, which is also the shading
+        /// normal (no vertex normals).
+        pub normal: Vec3,
+        /// cos θ of the outgoing direction in the shading frame.
+        pub wo_z: f32,
+        /// The Lambertian reflectance (after any texture).
+        pub reflectance: Vec3,
+        /// The path's throughput before this vertex.
+        pub throughput: Vec3,
+        /// The uniform numbers that choose the direction.
+        pub u: Vec2,
     }
 }
 
 impl BounceBatch {
-    /// An empty batch.
-    pub fn new() -> Self {
-        Self {
-            len: 0,
-            path: [0; CAPACITY],
-            position: [[0.0; CAPACITY]; 3],
-            error: [[0.0; CAPACITY]; 3],
-            extent: [0.0; CAPACITY],
-            normal: [[0.0; CAPACITY]; 3],
-            wo_z: [0.0; CAPACITY],
-            reflectance: [[0.0; CAPACITY]; 3],
-            throughput: [[0.0; CAPACITY]; 3],
-            u: [[0.0; CAPACITY]; 2],
-        }
-    }
-
-    /// Whether the batch must be flushed before the next push.
-    #[inline(always)]
-    pub fn is_full(&self) -> bool {
-        self.len == CAPACITY
-    }
-
-    /// Adds a vertex (the batch must not be full).
-    #[inline(always)]
-    pub fn push(&mut self, job: BounceJob) {
-        let i = self.len;
-        for axis in 0..3 {
-            self.position[axis][i] = job.position[axis];
-            self.error[axis][i] = job.error[axis];
-            self.normal[axis][i] = job.normal[axis];
-            self.reflectance[axis][i] = job.reflectance[axis];
-            self.throughput[axis][i] = job.throughput[axis];
-        }
-        self.path[i] = job.path;
-        self.extent[i] = job.extent;
-        self.wo_z[i] = job.wo_z;
-        self.u[0][i] = job.u.x;
-        self.u[1][i] = job.u.y;
-        self.len = i + 1;
-    }
-
     /// Writes every vertex's continuation (origin, direction, throughput, BSDF density) into
     /// its path in `paths`, or marks the path ended where the sample carries nothing, and
     /// empties the batch.

@@ -4,13 +4,13 @@
 //! no trigonometry, so walked one vertex at a time its cost was mostly the general stage's
 //! per-vertex bookkeeping (the path copied out of the queue's arrays and back, the BSDF
 //! matched at run time). In scenes whose diffuse vertices run in lanes beside other
-//! materials ([`crate::stage::shade::lambertian_lanes::DiffuseLanes::BesideOthers`]) the general stage lists
+//! materials ([`crate::kernels::DiffuseLanes::BesideOthers`]) the general stage lists
 //! its glass vertices too and hands them here: hit point, emission seen, frame, Fresnel
 //! choice, new direction, throughput and offset origin in lanes, each with the scalar
 //! code's operations in the same order ([`crate::stage::shade::vertex::shade_vertex`], [`crate::material::bsdf`]'s
 //! `sample_dielectric`, [`crate::material::microfacet::fresnel_dielectric`]), so every bit is the
 //! per-path loop's. On the glossy box: shade 1.06×, the render 1.02× (BENCHMARKS.md,
-//! "Session 27").
+//! "The shade stage's lane kernels").
 
 use crate::estimator::Estimator;
 use crate::material::bsdf::Bsdf;

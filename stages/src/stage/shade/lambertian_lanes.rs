@@ -24,10 +24,10 @@
 //! then gathering by index), its glass vertices to [`crate::stage::shade::dielectric_lanes`], and walks
 //! only the others one at a time: the diffuse lanes made the glossy box's shade stage 1.15×
 //! and its render 1.04–1.06× faster, the glass lanes 1.06× and 1.02× more (BENCHMARKS.md,
-//! "Session 27").
+//! "The shade stage's lane kernels").
 
 use crate::estimator::Estimator;
-use crate::material::bsdf::{Bsdf, kinds};
+use crate::material::bsdf::Bsdf;
 use crate::policy::Depth;
 use crate::queue::NO_HIT;
 use crate::queue::{HitQueue, PathQueue, ShadowQueue};
@@ -44,49 +44,7 @@ use wide::f32x8;
 
 const LANES: usize = 8;
 
-/// Which vertices a shade stage compiled for a scene's features shades in this kernel's
-/// lanes ([`lanes`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DiffuseLanes {
-    /// Every vertex, straight from the queues ([`shade`]): every material is diffuse.
-    All,
-    /// The diffuse vertices, listed ([`shade_listed`]); the general stage walks the
-    /// vertices of the scene's other materials one at a time.
-    BesideOthers,
-    /// None, for the reason given: the general stage walks every vertex.
-    None(&'static str),
-}
-
-/// Which vertices the shade stage compiled for the BSDF kinds `kinds`, vertex normals or
-/// not (`smooth`), an environment light or not, textures or not, and an estimator that
-/// samples the hemisphere uniformly or not, shades in this kernel's lanes: the diffuse
-/// ones where shading is flat, the lights are triangles, nothing is textured and
-/// continuations are cosine-weighted; all of them if no other material is present.
-pub const fn lanes(
-    kinds: u8,
-    smooth: bool,
-    environment: bool,
-    textures: bool,
-    uniform_hemisphere: bool,
-) -> DiffuseLanes {
-    if !kinds::has(kinds, kinds::LAMBERTIAN) {
-        DiffuseLanes::None("no diffuse material")
-    } else if environment {
-        DiffuseLanes::None("an environment light")
-    } else if textures {
-        DiffuseLanes::None("a textured material")
-    } else if smooth {
-        DiffuseLanes::None("vertex normals")
-    } else if uniform_hemisphere {
-        DiffuseLanes::None("the estimator samples the uniform hemisphere")
-    } else if kinds != kinds::LAMBERTIAN {
-        DiffuseLanes::BesideOthers
-    } else {
-        DiffuseLanes::All
-    }
-}
-
-/// [`crate::stage::shade::shade`] for a scene whose [`lanes`] are [`DiffuseLanes::All`]: shades vertex
+/// [`crate::stage::shade::shade`] for a scene whose [`crate::kernels::diffuse_lanes`] are [`crate::kernels::DiffuseLanes::All`]: shades vertex
 /// `depth.bounce` of every path in `paths` (whose rays' hits are `hits`), adding emission
 /// to `radiance`, queueing NEE shadow rays into `shadows` and writing the continuations
 /// into `paths`.
@@ -124,7 +82,7 @@ pub fn shade<E: Estimator>(
 /// Shades, as [`shade`] does, the vertices of `paths` whose indices are `listed` (each a
 /// diffuse reflector's, or a miss), eight at a time in the listed order, appending their
 /// shadow rays to `shadows`; returns how many of their rays missed. For scenes where
-/// [`lanes`] are [`DiffuseLanes::BesideOthers`]: the general shade stage hands its diffuse vertices
+/// [`crate::kernels::diffuse_lanes`] are [`crate::kernels::DiffuseLanes::BesideOthers`]: the general shade stage hands its diffuse vertices
 /// here and shades the others one at a time.
 pub fn shade_listed<E: Estimator>(
     world: &World,
@@ -240,7 +198,7 @@ fn shade_lanes<E: Estimator>(
         let mut light = [0u32; LANES];
         if lights.needs_selection() {
             // A loop, not `key.map`: the map's closure was compiled out of line, a call per
-            // lane (`objdump`, session 19).
+            // lane (`objdump`).
             for (light, &key) in light.iter_mut().zip(&key) {
                 let u_select = uniform(key, d(dim::LIGHT_SELECT));
                 *light = lights.select(u_select.min(1.0 - f32::EPSILON)) as u32;
@@ -295,6 +253,7 @@ mod tests {
     use super::*;
     use crate::estimator::{BsdfOnly, Cosine, Mis};
     use crate::features::Features;
+    use crate::material::bsdf::kinds;
     use crate::stage::shade::fixtures::{assert_same_shading, paths, scalar, world};
 
     type Diffuse = Features<false, false, false, { kinds::LAMBERTIAN }>;

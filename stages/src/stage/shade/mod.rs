@@ -38,6 +38,7 @@ use vertex::{Batches, ShadeCounts, shade_queued, shade_vertex_with};
 
 use crate::estimator::Estimator;
 use crate::features::FeatureSet;
+use crate::kernels::{DiffuseLanes, bounce_in_lanes, diffuse_lanes, nee_in_lanes};
 use crate::material::bsdf::{Bsdf, kinds};
 use crate::policy::Depth;
 use crate::queue::NO_HIT;
@@ -46,7 +47,6 @@ use crate::world::World;
 use bounce_lanes::BounceBatch;
 use glam::Vec3;
 use hit_lanes::HitPoints;
-use lambertian_lanes::DiffuseLanes;
 use nee_lanes::NeeBatch;
 
 /// How many hits ahead the shade stage prefetches triangle records ([`World::prefetch_hit`]):
@@ -69,7 +69,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     escaped: &mut EscapedQueue,
     radiance: &mut [Vec3],
 ) -> ShadeCounts {
-    let lanes = lambertian_lanes::lanes(
+    let lanes = diffuse_lanes(
         F::KINDS,
         F::SMOOTH,
         F::ENVIRONMENT,
@@ -94,11 +94,10 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     let queue_escaped = F::ENVIRONMENT && world.environment.is_some();
     // With triangle lights only, the NEE of diffuse vertices runs eight at a time
     // ([`crate::stage::shade::nee_lanes`]).
-    let mut nee_batch =
-        (E::NEE && nee_lanes::applies(F::KINDS, F::ENVIRONMENT)).then(NeeBatch::new);
+    let mut nee_batch = (E::NEE && nee_in_lanes(F::KINDS, F::ENVIRONMENT)).then(NeeBatch::new);
     // The continuations of diffuse vertices (in any scene without vertex normals) too.
     let mut bounce_batch = (!depth.last
-        && bounce_lanes::applies(F::KINDS, F::SMOOTH, E::UNIFORM_HEMISPHERE))
+        && bounce_in_lanes(F::KINDS, F::SMOOTH, E::UNIFORM_HEMISPHERE))
     .then(BounceBatch::new);
     let mis = E::MIS && !depth.last;
     let light_share = 1.0 - world.environment_selection;
@@ -158,7 +157,7 @@ pub fn shade<E: Estimator, F: FeatureSet>(
     counts
 }
 
-/// [`shade`] in a scene whose [`lambertian_lanes::lanes`] are [`DiffuseLanes::BesideOthers`]: the diffuse
+/// [`shade`] in a scene whose [`diffuse_lanes`] are [`DiffuseLanes::BesideOthers`]: the diffuse
 /// vertices (and the misses) eight at a time ([`lambertian_lanes::shade_listed`]), then the
 /// glass ones eight at a time ([`dielectric_lanes::shade_listed`]), then the others one at
 /// a time. Their shadow rays are queued in that order, not the vertices':
@@ -219,7 +218,6 @@ mod tests {
     use crate::stage::shade::fixtures::{
         assert_same_shading, bits, glass_world, paths, scalar, world_with,
     };
-    use crate::stage::shade::lambertian_lanes::lanes;
     use crate::world::Material;
 
     /// Every material kind, flat shading, no environment, no texture: the glossy box's
@@ -236,7 +234,7 @@ mod tests {
     #[test]
     fn beside_metal_and_glass_the_diffuse_and_glass_vertices_shade_in_lanes_as_the_per_path_loop() {
         assert_eq!(
-            lanes(
+            diffuse_lanes(
                 <Mixed as crate::material::bsdf::KindSet>::KINDS,
                 false,
                 false,

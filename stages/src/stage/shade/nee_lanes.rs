@@ -9,7 +9,7 @@
 //! lights are all triangles, the shade stage only collects each Lambertian vertex's inputs
 //! ([`NeeJob`]) and this kernel runs the chain for eight vertices in the lanes of one set
 //! of registers: on the all-diffuse Cornell box the shade stage took 20 % less time
-//! (1 thread), the render 4–7 % (BENCHMARKS.md, 2026-12-16).
+//! (1 thread), the render 4–7 % (BENCHMARKS.md, "The shade stage's lane kernels").
 //!
 //! Every lane repeats the scalar code of [`crate::stage::shade::vertex::shade_vertex`] operation for
 //! operation (the same products, sums and comparisons in the same order, no fused
@@ -21,7 +21,7 @@
 
 use crate::geometry::surface::SHADOW_EPSILON;
 use crate::light::lights::{LightPatch, Lights};
-use crate::queue::{ShadowItem, ShadowQueue};
+use crate::queue::{ShadowItem, ShadowQueue, soa_batch};
 use crate::simd::vec3x8::{Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin};
 use crate::stage::shade::hit_lanes::point_from_barycentric;
 use glam::{Vec2, Vec3};
@@ -34,129 +34,36 @@ pub const CAPACITY: usize = 64;
 
 const LANES: usize = 8;
 
-/// Whether shade kernels compiled for the BSDF kinds `kinds` (a [`crate::material::bsdf::kinds`] mask)
-/// and for an environment light or not hand the NEE of their Lambertian vertices to this
-/// kernel: wherever there are Lambertian materials and every light is a triangle. In scenes
-/// with other materials too, the other vertices' NEE stays scalar, and the shade stage
-/// flushes the batch before it queues one of their shadow rays, so the queue keeps the
-/// vertices' order.
-pub const fn applies(kinds: u8, environment: bool) -> bool {
-    why_not(kinds, environment).is_none()
-}
-
-/// Why [`applies`] does not hold for these inputs (`None` where it does), as `--profile`
-/// reports it.
-pub const fn why_not(kinds: u8, environment: bool) -> Option<&'static str> {
-    if environment {
-        Some("an environment light: NEE is scalar")
-    } else if !crate::material::bsdf::kinds::has(kinds, crate::material::bsdf::kinds::LAMBERTIAN) {
-        Some("no diffuse material")
-    } else {
-        None
-    }
-}
-
-/// What NEE needs from one diffuse vertex.
-#[derive(Clone, Copy, Debug)]
-pub struct NeeJob {
-    /// The shading point ([`crate::geometry::surface::SurfacePoint`]).
-    pub position: Vec3,
-    /// Per-coordinate bound on the position's rounding error.
-    pub error: Vec3,
-    /// The point's triangle's extent.
-    pub extent: f32,
-    /// The geometric normal on the side the ray arrived from.
-    pub geometric: Vec3,
-    /// The shading normal (the geometric one without vertex normals).
-    pub normal: Vec3,
-    /// cos θ of the outgoing direction in the shading frame.
-    pub wo_z: f32,
-    /// The Lambertian reflectance (after any texture).
-    pub reflectance: Vec3,
-    /// The path's throughput.
-    pub throughput: Vec3,
-    /// The light patch chosen (an index into [`Lights::patches`]).
-    pub light: u32,
-    /// The uniform numbers that place the point on it.
-    pub u_point: Vec2,
-    /// The path's slot in the sample-radiance buffer.
-    pub slot: u32,
-}
-
-/// Diffuse vertices waiting for NEE, structure-of-arrays in lane-sized groups.
-pub struct NeeBatch {
-    len: usize,
-    position: [[f32; CAPACITY]; 3],
-    error: [[f32; CAPACITY]; 3],
-    extent: [f32; CAPACITY],
-    geometric: [[f32; CAPACITY]; 3],
-    normal: [[f32; CAPACITY]; 3],
-    wo_z: [f32; CAPACITY],
-    reflectance: [[f32; CAPACITY]; 3],
-    throughput: [[f32; CAPACITY]; 3],
-    u_point: [[f32; CAPACITY]; 2],
-    light: [u32; CAPACITY],
-    slot: [u32; CAPACITY],
-}
-
-impl Default for NeeBatch {
-    fn default() -> Self {
-        Self::new()
+soa_batch! {
+    /// Diffuse vertices waiting for NEE, structure-of-arrays in lane-sized groups: one
+    /// [`NeeJob`] (what NEE needs from one diffuse vertex) per push.
+    pub struct NeeBatch / NeeJob [CAPACITY] {
+        /// The shading point ([`crate::geometry::surface::SurfacePoint`]).
+        pub position: Vec3,
+        /// Per-coordinate bound on the position's rounding error.
+        pub error: Vec3,
+        /// The point's triangle's extent.
+        pub extent: f32,
+        /// The geometric normal on the side the ray arrived from.
+        pub geometric: Vec3,
+        /// The shading normal (the geometric one without vertex normals).
+        pub normal: Vec3,
+        /// cos θ of the outgoing direction in the shading frame.
+        pub wo_z: f32,
+        /// The Lambertian reflectance (after any texture).
+        pub reflectance: Vec3,
+        /// The path's throughput.
+        pub throughput: Vec3,
+        /// The light patch chosen (an index into [`Lights::patches`]).
+        pub light: u32,
+        /// The uniform numbers that place the point on it.
+        pub u_point: Vec2,
+        /// The path's slot in the sample-radiance buffer.
+        pub slot: u32,
     }
 }
 
 impl NeeBatch {
-    /// An empty batch.
-    pub fn new() -> Self {
-        Self {
-            len: 0,
-            position: [[0.0; CAPACITY]; 3],
-            error: [[0.0; CAPACITY]; 3],
-            extent: [0.0; CAPACITY],
-            geometric: [[0.0; CAPACITY]; 3],
-            normal: [[0.0; CAPACITY]; 3],
-            wo_z: [0.0; CAPACITY],
-            reflectance: [[0.0; CAPACITY]; 3],
-            throughput: [[0.0; CAPACITY]; 3],
-            u_point: [[0.0; CAPACITY]; 2],
-            light: [0; CAPACITY],
-            slot: [0; CAPACITY],
-        }
-    }
-
-    /// Whether the batch must be flushed before the next push.
-    #[inline(always)]
-    pub fn is_full(&self) -> bool {
-        self.len == CAPACITY
-    }
-
-    /// Whether the batch holds no vertex.
-    #[inline(always)]
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    /// Adds a vertex (the batch must not be full).
-    #[inline(always)]
-    pub fn push(&mut self, job: NeeJob) {
-        let i = self.len;
-        for axis in 0..3 {
-            self.position[axis][i] = job.position[axis];
-            self.error[axis][i] = job.error[axis];
-            self.geometric[axis][i] = job.geometric[axis];
-            self.normal[axis][i] = job.normal[axis];
-            self.reflectance[axis][i] = job.reflectance[axis];
-            self.throughput[axis][i] = job.throughput[axis];
-        }
-        self.extent[i] = job.extent;
-        self.wo_z[i] = job.wo_z;
-        self.u_point[0][i] = job.u_point.x;
-        self.u_point[1][i] = job.u_point.y;
-        self.light[i] = job.light;
-        self.slot[i] = job.slot;
-        self.len = i + 1;
-    }
-
     /// Computes every vertex's shadow ray, queues those worth tracing into `shadows` in the
     /// vertices' order, and empties the batch. `mis` weighs each light sample against the
     /// BSDF's density (the estimator's rule at this vertex); `light_share` is the share of
