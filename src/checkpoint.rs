@@ -8,9 +8,9 @@
 //! resumed film has the bits of an uninterrupted render of `A..B`.
 
 use crate::film::Film;
-use crate::film_file::{FilmIdentity, FilmState, format_ranges, write_film};
+use crate::film::file::{FilmIdentity, FilmState, format_ranges, write_film};
 use crate::pipeline::{PassProgress, SampleRun, film_for, render_samples};
-use crate::render::Prepared;
+use crate::prepare::Prepared;
 use anyhow::{Context, Result, bail};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};

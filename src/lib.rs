@@ -5,22 +5,17 @@
 
 #![warn(missing_docs)]
 
-pub mod atomic_file;
 pub mod checkpoint;
 pub mod compare;
 pub mod converge;
 pub mod film;
-pub mod film_channels;
-pub mod film_file;
-pub mod huge_pages;
 pub mod image;
-pub mod memory;
 pub mod merge;
 pub mod pipeline;
-pub mod pixel_sums;
 pub mod plot;
+pub mod prepare;
 pub mod procedural;
 pub mod profile;
 pub mod raybench;
-pub mod render;
 pub mod scene;
+pub mod sys;

@@ -7,9 +7,10 @@ use cli::{compare, converge, r#gen, merge, plot, rays, render};
 use std::process::ExitCode;
 
 /// The system allocator with large blocks on transparent huge pages: a big scene's load and
-/// BVH build take far fewer page faults ([`wavepath::huge_pages`]).
+/// BVH build take far fewer page faults ([`wavepath::sys::huge_pages`]).
 #[global_allocator]
-static ALLOCATOR: wavepath::huge_pages::HugePageAllocator = wavepath::huge_pages::HugePageAllocator;
+static ALLOCATOR: wavepath::sys::huge_pages::HugePageAllocator =
+    wavepath::sys::huge_pages::HugePageAllocator;
 
 /// wavepath: a CPU path tracer whose rays never recurse. Paths live in structure-of-arrays
 /// queues and flow through bulk stage kernels (generate → intersect → shade + NEE →

@@ -10,7 +10,7 @@
 //!
 //! [`ExactSum`]: wavepath_stages::film::exact_sum::ExactSum
 
-use crate::film_file::{FilmState, format_ranges};
+use crate::film::file::{FilmState, format_ranges};
 use anyhow::{Result, bail};
 use std::ops::Range;
 use std::path::PathBuf;

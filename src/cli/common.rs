@@ -9,7 +9,7 @@ use std::marker::PhantomData;
 use std::path::Path;
 use wavepath::image::Image;
 use wavepath::pipeline::PipelineKind;
-use wavepath::render::{Overrides, Prepared, prepare};
+use wavepath::prepare::{Overrides, Prepared, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::sampling::rng::SamplerKind;
 use wavepath_stages::world::BvhKind;

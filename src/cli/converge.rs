@@ -4,11 +4,11 @@
 use super::common::{fits_reference, named, parse_threads, prepare_showing_progress};
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
-use wavepath::atomic_file::check_writable;
 use wavepath::converge::{Budget, CSV_HEADER, converge};
 use wavepath::image::Image;
 use wavepath::pipeline::{DEFAULT_BRANCHING, RenderSettings};
-use wavepath::render::Overrides;
+use wavepath::prepare::Overrides;
+use wavepath::sys::atomic_file::check_writable;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::sampling::rng::SamplerKind;
 

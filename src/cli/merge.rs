@@ -3,8 +3,8 @@
 use super::common::exr_path;
 use anyhow::Result;
 use std::path::PathBuf;
-use wavepath::atomic_file::check_writable;
-use wavepath::film_file::{FilmState, format_ranges};
+use wavepath::film::file::{FilmState, format_ranges};
+use wavepath::sys::atomic_file::check_writable;
 
 /// The arguments of `wavepath merge`.
 #[derive(clap::Args)]

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use std::path::PathBuf;
-use wavepath::atomic_file::check_writable;
+use wavepath::sys::atomic_file::check_writable;
 
 /// The arguments of `wavepath plot`.
 #[derive(clap::Args)]

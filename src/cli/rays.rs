@@ -4,7 +4,7 @@
 use super::common::{named, parse_threads, prepare_showing_progress};
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
-use wavepath::render::Overrides;
+use wavepath::prepare::Overrides;
 use wavepath_stages::world::BvhKind;
 
 /// The arguments of `wavepath rays`.

@@ -1,4 +1,4 @@
-//! The `scene.toml` schema. Every key is documented in README.md ("Scene files").
+//! The `scene.toml` schema. Every key is documented in docs/scene-format.md ("`scene.toml`").
 
 use serde::Deserialize;
 

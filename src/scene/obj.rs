@@ -180,7 +180,7 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
 /// Index of refraction of a dielectric whose MTL gives no `Ni`.
 pub const DEFAULT_IOR: f32 = 1.5;
 
-/// The BSDF and emission an MTL material stands for (README.md, "OBJ and MTL", has the table):
+/// The BSDF and emission an MTL material stands for (docs/scene-format.md, "OBJ and MTL", has the table):
 ///
 /// - `illum 3` or `5`: a perfect mirror of reflectance `Ks` (white when `Ks` is absent);
 /// - `illum 4`, `6` or `7`: a smooth dielectric of index `Ni` (1.5 when absent), transmission

@@ -48,8 +48,12 @@ pub trait Estimator: Copy + Send + Sync + 'static {
 
     /// The probability that a path survives Russian roulette after shading vertex
     /// `bounce` (0 = the camera ray's hit) with `throughput`; a survivor's throughput is
-    /// divided by it. 1 means no roulette.
-    fn survival_probability(bounce: u32, throughput: Vec3) -> f32;
+    /// divided by it. 1 means no roulette. By default the throughput-based roulette from
+    /// bounce [`RR_START`] on ([`throughput_roulette`]).
+    #[inline(always)]
+    fn survival_probability(bounce: u32, throughput: Vec3) -> f32 {
+        throughput_roulette(bounce, throughput)
+    }
 }
 
 /// The lecture's final algorithm, exactly: NEE with pdf 1/A, uniform hemisphere sampling
@@ -139,11 +143,6 @@ impl Estimator for Cosine {
     const NEE: bool = true;
     const MIS: bool = false;
     const UNIFORM_HEMISPHERE: bool = false;
-
-    #[inline(always)]
-    fn survival_probability(bounce: u32, throughput: Vec3) -> f32 {
-        throughput_roulette(bounce, throughput)
-    }
 }
 
 impl Estimator for Mis {
@@ -151,11 +150,6 @@ impl Estimator for Mis {
     const NEE: bool = true;
     const MIS: bool = true;
     const UNIFORM_HEMISPHERE: bool = false;
-
-    #[inline(always)]
-    fn survival_probability(bounce: u32, throughput: Vec3) -> f32 {
-        throughput_roulette(bounce, throughput)
-    }
 }
 
 impl Estimator for BsdfOnly {
@@ -163,11 +157,6 @@ impl Estimator for BsdfOnly {
     const NEE: bool = false;
     const MIS: bool = false;
     const UNIFORM_HEMISPHERE: bool = false;
-
-    #[inline(always)]
-    fn survival_probability(bounce: u32, throughput: Vec3) -> f32 {
-        throughput_roulette(bounce, throughput)
-    }
 }
 
 /// The power heuristic (β = 2) weight of a strategy with density `pdf` against another

@@ -1,8 +1,8 @@
-//! The channels of wavepath's EXR file ([`crate::film_file`]), computed from the film's
+//! The channels of wavepath's EXR file ([`crate::film::file`]), computed from the film's
 //! sums one scan line at a time while the encoder asks for them. Materialising all 43
 //! channels first held 357 MB beside the film at 1920×1080 (BENCHMARKS.md, "Peak memory").
 
-use crate::pixel_sums::{PixelSum, PixelSums};
+use crate::film::pixel_sums::{PixelSum, PixelSums};
 use exr::block::lines::LineRefMut;
 use exr::image::write::samples::{SamplesWriter, WritableSamples};
 use exr::math::RoundingMode;

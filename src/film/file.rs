@@ -22,12 +22,12 @@
 //! writer orders the others by a hash map: with one, the same film gives the same bytes.
 //! For the same reason the scan lines are written in increasing order.
 
-use crate::atomic_file::write_atomically_by;
 use crate::film::Film;
-use crate::film_channels::{Column, LazyChannel};
+use crate::film::channels::{Column, LazyChannel};
+use crate::film::pixel_sums::{PixelSum, PixelSums};
 use crate::image::Image;
-use crate::pixel_sums::{PixelSum, PixelSums};
 use crate::scene::hash::hex;
+use crate::sys::atomic_file::write_atomically_by;
 use anyhow::{Context, Result, anyhow, bail};
 use exr::meta::attribute::LineOrder;
 use exr::prelude::{

@@ -1,5 +1,9 @@
 //! The whole film: the stage tiles' f64 sums, and the image of their means.
 
+pub mod channels;
+pub mod file;
+pub mod pixel_sums;
+
 use crate::compare::REL_MSE_EPSILON;
 use crate::image::Image;
 use serde::Serialize;

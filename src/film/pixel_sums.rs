@@ -1,5 +1,5 @@
 //! Row-major access to a film's per-pixel sums, whichever storage holds them: the render's
-//! tiles ([`Film`]) or a file's row-major arrays ([`crate::film_file::FilmState`]). The
+//! tiles ([`Film`]) or a file's row-major arrays ([`crate::film::file::FilmState`]). The
 //! EXR writer reads pixels through it, so that a film is written without first being
 //! copied into row-major order (at 1920×1080 the copy alone is 300 MB).
 

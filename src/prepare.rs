@@ -1,10 +1,10 @@
 //! From a scene path and the user's overrides to a built world and render settings: the
 //! part of `wavepath render` that tests and benchmarks share with the CLI.
 
-use crate::memory::available_memory_bytes;
 use crate::pipeline::{MEGAKERNEL_NEEDS_BVH8, PipelineKind, RenderSettings};
 use crate::scene::hash::Hashing;
 use crate::scene::{self, Scene};
+use crate::sys::memory::available_memory_bytes;
 use anyhow::{Context, Result, anyhow, bail};
 use std::path::Path;
 use std::time::Instant;

@@ -1,0 +1,7 @@
+//! What wavepath asks of the operating system: files replaced whole or not at all
+//! ([`atomic_file`]), the allocator's huge pages ([`huge_pages`]), and the process's memory
+//! use ([`memory`]).
+
+pub mod atomic_file;
+pub mod huge_pages;
+pub mod memory;
