@@ -7,7 +7,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::path::Path;
 use std::time::Duration;
 use wavepath::pipeline::render;
-use wavepath::render::{Overrides, prepare};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 
 const SPP: u32 = 4;

@@ -11,8 +11,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 use wavepath::pipeline::{RenderSettings, render};
 use wavepath::plot::{Panel, plot_panels};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath::procedural::{displaced_sphere, flat_input_triangles};
-use wavepath::render::{Overrides, prepare};
 use wavepath_stages::world::{BvhKind, SceneInput, World};
 
 const REPEATS: usize = 3;

@@ -18,9 +18,9 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_mai
 use glam::Vec3;
 use std::path::Path;
 use std::time::Duration;
+use wavepath::prepare::{Overrides, prepare};
 use wavepath::procedural::{displaced_sphere, flat_input_triangles};
 use wavepath::raybench::{Query, ray_sets};
-use wavepath::render::{Overrides, prepare};
 use wavepath_stages::estimator::Mis;
 use wavepath_stages::features::Features;
 use wavepath_stages::film::tile::{FilmTile, Tile};

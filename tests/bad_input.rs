@@ -427,12 +427,12 @@ fn every_file_of_the_bad_input_corpus_is_refused_with_an_error() {
         let outcome = std::panic::catch_unwind(|| -> Option<String> {
             match path.extension().and_then(|e| e.to_str()) {
                 Some("toml" | "obj") if !name.starts_with("good.") => Some(
-                    match wavepath::render::prepare(path, &Default::default(), |_| {}) {
+                    match wavepath::prepare::prepare(path, &Default::default(), |_| {}) {
                         Ok(_) => "accepted".to_string(),
                         Err(e) => format!("{e:#}"),
                     },
                 ),
-                Some("exr") => Some(match wavepath::film_file::FilmState::read(path) {
+                Some("exr") => Some(match wavepath::film::file::FilmState::read(path) {
                     Ok(_) => "accepted".to_string(),
                     Err(e) => format!("{e:#}"),
                 }),

@@ -13,7 +13,7 @@ mod common;
 use common::{assert_blocks_agree, film_bits as bits, scene_path};
 use wavepath::film::Film;
 use wavepath::pipeline::render;
-use wavepath::render::{Overrides, prepare};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 
 /// The Cornell box, `width` × `width`, under `overrides` (threads, seed 7 unless given).

@@ -12,7 +12,7 @@ use common::scene_path;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use wavepath::film_file::FilmState;
+use wavepath::film::file::FilmState;
 
 /// 16×16 pixels × 8192 samples: about a second of rendering, so that a signal sent once
 /// the first checkpoint exists lands long before the end.

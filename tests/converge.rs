@@ -5,7 +5,7 @@ mod common;
 
 use common::{furnace_of, inside_camera, inward_icosphere, scene_path};
 use wavepath::film::Film;
-use wavepath::film_file::{FilmIdentity, FilmState};
+use wavepath::film::file::{FilmIdentity, FilmState};
 use wavepath::pipeline::{RenderSettings, film_for, render_samples};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::world::{BvhKind, World};

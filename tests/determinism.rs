@@ -5,7 +5,7 @@ mod common;
 
 use common::{row_major_sums, scene_path, sum_bits as bits};
 use wavepath::pipeline::{film_for, render, render_samples};
-use wavepath::render::{Overrides, prepare};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 
 fn sums(

@@ -11,7 +11,7 @@ use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::PI;
 use wavepath::image::Image;
 use wavepath::pipeline::render;
-use wavepath::render::{Overrides, prepare};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::light::environment::{Environment, EnvironmentMap};
 use wavepath_stages::sampling::rng::{path_key, uniform};

@@ -9,7 +9,7 @@ mod common;
 
 use common::scene_path;
 use wavepath::pipeline::render;
-use wavepath::render::{Overrides, prepare};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath_stages::estimator::EstimatorKind;
 
 /// The environment's radiance in `scenes/furnace-sphere/scene.toml`.

@@ -8,7 +8,7 @@ mod common;
 use common::scene_path;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use wavepath::film_file::FilmState;
+use wavepath::film::file::FilmState;
 
 fn wavepath(args: &[&str], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wavepath"))

@@ -5,7 +5,7 @@ mod common;
 
 use common::{block_means, scene_path};
 use wavepath::pipeline::render;
-use wavepath::render::{Overrides, prepare};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath_stages::world::{BvhKind, World, geometric_normal};
 
 #[test]

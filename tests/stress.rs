@@ -9,7 +9,7 @@ use common::{
 };
 use glam::{DVec3, Vec3};
 use wavepath::pipeline::{PipelineKind, RenderSettings, render};
-use wavepath::render::{Overrides, prepare};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath_stages::camera::Camera;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::film::tile::{FilmTile, Tile};

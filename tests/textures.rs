@@ -5,7 +5,7 @@ mod common;
 
 use common::{pooled_mean, scene_path, textured_floor};
 use wavepath::pipeline::render;
-use wavepath::render::{Overrides, prepare};
+use wavepath::prepare::{Overrides, prepare};
 use wavepath::scene::obj::decode_srgb;
 use wavepath_stages::estimator::EstimatorKind;
 

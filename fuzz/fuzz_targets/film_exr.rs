@@ -5,5 +5,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = wavepath::film_file::FilmState::from_exr_bytes(data);
+    let _ = wavepath::film::file::FilmState::from_exr_bytes(data);
 });

@@ -12,5 +12,5 @@ fuzz_target!(|data: &[u8]| {
     let dir = tempfile::tempdir().expect("tempdir");
     std::fs::write(dir.path().join("scene.obj"), obj).expect("write");
     std::fs::write(dir.path().join("scene.mtl"), mtl).expect("write");
-    let _ = wavepath::render::prepare(&dir.path().join("scene.obj"), &Default::default(), |_| {});
+    let _ = wavepath::prepare::prepare(&dir.path().join("scene.obj"), &Default::default(), |_| {});
 });

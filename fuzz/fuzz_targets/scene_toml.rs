@@ -13,5 +13,5 @@ fuzz_target!(|data: &[u8]| {
     std::fs::write(dir.path().join("scene.toml"), data).expect("write");
     std::fs::write(dir.path().join("scene.obj"), OBJ).expect("write");
     std::fs::write(dir.path().join("scene.mtl"), MTL).expect("write");
-    let _ = wavepath::render::prepare(&dir.path().join("scene.toml"), &Default::default(), |_| {});
+    let _ = wavepath::prepare::prepare(&dir.path().join("scene.toml"), &Default::default(), |_| {});
 });

@@ -486,7 +486,7 @@ fn report(args: &RenderArgs, job: &Job, run: &CheckpointedRender, written: &Writ
         serde_json::to_string(&summary(args, job, run, written)?).context("summary JSON")?;
     if run.stopped {
         eprintln!(
-            "stopped by a signal after sample index {} of {}..{} ({} spp); the image holds              what was rendered{}",
+            "stopped by a signal after sample index {} of {}..{} ({} spp); the image holds what was rendered{}",
             run.held.end,
             settings.first_sample,
             settings.first_sample + settings.spp,

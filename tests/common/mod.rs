@@ -17,10 +17,10 @@ pub fn scene_path(relative: &str) -> PathBuf {
 
 /// The reference Cornell box (`scenes/cornell-box/scene.toml`), prepared as `wavepath
 /// render` prepares it with no options.
-pub fn cornell_box() -> wavepath::render::Prepared {
-    wavepath::render::prepare(
+pub fn cornell_box() -> wavepath::prepare::Prepared {
+    wavepath::prepare::prepare(
         &scene_path("cornell-box/scene.toml"),
-        &wavepath::render::Overrides::default(),
+        &wavepath::prepare::Overrides::default(),
         |_| {},
     )
     .expect("the Cornell box loads")
@@ -215,7 +215,7 @@ pub fn render_scene(
     spp: u32,
     (width, height): (u32, u32),
 ) -> Film {
-    let overrides = wavepath::render::Overrides {
+    let overrides = wavepath::prepare::Overrides {
         spp: Some(spp),
         seed: Some(seed),
         width: Some(width),
@@ -225,7 +225,7 @@ pub fn render_scene(
         ..Default::default()
     };
     let prepared =
-        wavepath::render::prepare(&scene_path(relative), &overrides, |_| {}).expect("scene loads");
+        wavepath::prepare::prepare(&scene_path(relative), &overrides, |_| {}).expect("scene loads");
     render(&prepared.world, &prepared.settings, |_| {})
         .expect("renders")
         .film
