@@ -13,7 +13,8 @@ use wavepath::pipeline::{RenderSettings, render};
 use wavepath::plot::{Panel, plot_panels};
 use wavepath::prepare::{Overrides, prepare};
 use wavepath::procedural::{displaced_sphere, flat_input_triangles};
-use wavepath_stages::world::{BvhKind, SceneInput, World};
+use wavepath_stages::accel::tracer::BvhKind;
+use wavepath_stages::world::{SceneInput, World};
 
 const REPEATS: usize = 3;
 

@@ -21,6 +21,7 @@ use std::time::Duration;
 use wavepath::prepare::{Overrides, prepare};
 use wavepath::procedural::{displaced_sphere, flat_input_triangles};
 use wavepath::raybench::{Query, ray_sets};
+use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::estimator::Mis;
 use wavepath_stages::features::Features;
 use wavepath_stages::film::tile::{FilmTile, Tile};
@@ -34,7 +35,7 @@ use wavepath_stages::stage::generate::{BatchSamples, generate};
 use wavepath_stages::stage::intersect::intersect;
 use wavepath_stages::stage::occlude::occlude;
 use wavepath_stages::stage::shade::shade;
-use wavepath_stages::world::{BvhKind, World};
+use wavepath_stages::world::World;
 
 /// The kernels the Cornell box runs: flat shading, no environment, no textures, diffuse only.
 type Cornell = Features<false, false, false, { kinds::LAMBERTIAN }>;
@@ -231,12 +232,12 @@ fn big_mesh_rays(c: &mut Criterion) {
         match set.query {
             Query::Closest => {
                 group.bench_function(format!("{}_closest_in_turn", set.name), |b| {
-                    b.iter(|| world.closest_hits(o, d, &mut t, &mut triangle))
+                    b.iter(|| world.tracer.closest_hits(o, d, &mut t, &mut triangle))
                 });
                 group.bench_function(format!("{}_closest_alone", set.name), |b| {
                     b.iter(|| {
                         for i in 0..o.len() {
-                            (t[i], triangle[i]) = world.closest_hit(o[i], d[i]);
+                            (t[i], triangle[i]) = world.tracer.closest_hit(o[i], d[i]);
                         }
                     })
                 });
@@ -244,12 +245,16 @@ fn big_mesh_rays(c: &mut Criterion) {
             Query::Occluded => {
                 let mut blocked = 0usize;
                 group.bench_function(format!("{}_occluded_in_turn", set.name), |b| {
-                    b.iter(|| world.occluded_each(o, d, tfar, |_, hit| blocked += usize::from(hit)))
+                    b.iter(|| {
+                        world
+                            .tracer
+                            .occluded_each(o, d, tfar, |_, hit| blocked += usize::from(hit))
+                    })
                 });
                 group.bench_function(format!("{}_occluded_alone", set.name), |b| {
                     b.iter(|| {
                         for i in 0..o.len() {
-                            blocked += usize::from(world.occluded(o[i], d[i], tfar[i]));
+                            blocked += usize::from(world.tracer.occluded(o[i], d[i], tfar[i]));
                         }
                     })
                 });

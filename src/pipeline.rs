@@ -402,7 +402,7 @@ fn render_samples_with(
     samples: std::ops::Range<u32>,
     on_pass: &mut dyn FnMut(PassProgress, &Film) -> ControlFlow<()>,
 ) -> Result<SampleRun> {
-    if settings.pipeline == PipelineKind::Megakernel && world.bvh8().is_none() {
+    if settings.pipeline == PipelineKind::Megakernel && world.tracer.bvh8().is_none() {
         bail!(MEGAKERNEL_NEEDS_BVH8);
     }
     let samples_start = samples.start;
@@ -580,8 +580,8 @@ fn trace_batch<E: Estimator, F: FeatureSet>(b: Batch<'_>) {
 
     // The per-path loop follows one continuation and traces the BVH8 only: branching
     // paths and obvhs's trees (`--bvh`) keep every wave.
-    let tail_allowed = policy.branching <= 1 && world.bvh8().is_some();
-    let tail_paths = kernels::tail_paths(world.all_triangles.is_some());
+    let tail_allowed = policy.branching <= 1 && world.tracer.bvh8().is_some();
+    let tail_paths = kernels::tail_paths(world.tracer.all_triangles.is_some());
     let mut bounce = 0;
     while !paths.is_empty() {
         let traced = paths.len();

@@ -8,10 +8,11 @@ use crate::sys::memory::available_memory_bytes;
 use anyhow::{Context, Result, anyhow, bail};
 use std::path::Path;
 use std::time::Instant;
+use wavepath_stages::accel::tracer::{BvhKind, ShadowTree};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::film::tile::FilmTile;
 use wavepath_stages::sampling::rng::SamplerKind;
-use wavepath_stages::world::{BvhKind, ShadowTree, World};
+use wavepath_stages::world::World;
 
 /// Settings the user gives on the command line, over the scene file's.
 #[derive(Clone, Copy, Debug, Default)]
@@ -136,15 +137,15 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
     let mut world = World::build(&scene.input, camera, overrides.bvh.unwrap_or_default())
         .map_err(|e| anyhow!("{}: {e}", path.display()))?;
     if overrides.camera_bins == Some(false) {
-        world.camera_bins = None;
+        world.tracer.camera_bins = None;
     }
     if overrides.shadow_occluders == Some(false) {
-        world.shadow_tree = ShadowTree::Whole("--no-shadow-occluders");
-        world.shadow_lanes = None;
+        world.tracer.shadow_tree = ShadowTree::Whole("--no-shadow-occluders");
+        world.tracer.shadow_lanes = None;
     }
     if overrides.ray_lanes == Some(false) {
-        world.all_triangles = None;
-        world.shadow_lanes = None;
+        world.tracer.all_triangles = None;
+        world.tracer.shadow_lanes = None;
     }
     let defaults = RenderSettings::default();
     let settings = RenderSettings {

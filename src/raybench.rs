@@ -137,7 +137,7 @@ pub fn ray_sets(world: &World, n: usize, seed: u64) -> Result<Vec<RaySet>> {
 /// The world's bounding box.
 fn bounds(world: &World) -> (Vec3, Vec3) {
     let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    for t in &world.triangles {
+    for t in &world.tracer.triangles {
         for v in [t.v0, t.v1, t.v2] {
             lo = lo.min(v.into());
             hi = hi.max(v.into());
@@ -212,7 +212,7 @@ fn trace_batch(
             // The whole scene, as Embree traces it: these are not all segments between
             // points of the scene, which the occlude stage's shadow tree assumes.
             let mut blocked = 0;
-            world.occluded_each(
+            world.tracer.occluded_each(
                 &q.shadows.origin[..len],
                 &q.shadows.direction[..len],
                 &q.shadows.distance[..len],
@@ -229,6 +229,7 @@ fn trace_batch(
 pub fn write_rays(dir: &Path, world: &World, sets: &[RaySet]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let triangles: Vec<f32> = world
+        .tracer
         .triangles
         .iter()
         .flat_map(|t| [t.v0, t.v1, t.v2])

@@ -7,8 +7,9 @@ use common::{furnace_of, inside_camera, inward_icosphere, scene_path};
 use wavepath::film::Film;
 use wavepath::film::file::{FilmIdentity, FilmState};
 use wavepath::pipeline::{RenderSettings, film_for, render_samples};
+use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::estimator::EstimatorKind;
-use wavepath_stages::world::{BvhKind, World};
+use wavepath_stages::world::World;
 
 /// In a white furnace every pixel's expectation is known, so each pixel's true squared error
 /// e = (mean − μ)² and its half-difference estimate d = ((even − odd) / 2)² can be compared:

@@ -6,7 +6,8 @@ mod common;
 use common::{block_means, scene_path};
 use wavepath::pipeline::render;
 use wavepath::prepare::{Overrides, prepare};
-use wavepath_stages::world::{BvhKind, World, geometric_normal};
+use wavepath_stages::accel::tracer::BvhKind;
+use wavepath_stages::world::{World, geometric_normal};
 
 #[test]
 fn obj_vertex_normals_are_read_and_normalised() {

@@ -12,11 +12,11 @@ use wavepath::pipeline::{PipelineKind, render};
 use wavepath::prepare::{Overrides, prepare};
 use wavepath::procedural::{ObjOptions, icosphere, write_obj};
 use wavepath::profile::Stage;
+use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::features::SceneFeatures;
 use wavepath_stages::kernels;
 use wavepath_stages::material::bsdf::kinds;
-use wavepath_stages::world::BvhKind;
 
 type Sums = Vec<([f64; 3], [f64; 3], u32)>;
 
@@ -251,7 +251,7 @@ fn rays_in_lanes_give_the_bvh8s_image_bit_for_bit() {
             ..Default::default()
         };
         let prepared = prepare(&scene, &overrides, |_| {}).expect("scene loads");
-        let in_lanes = prepared.world.all_triangles.is_some();
+        let in_lanes = prepared.world.tracer.all_triangles.is_some();
         let out = render(&prepared.world, &prepared.settings, |_| {}).expect("renders");
         (row_major_sums(&out.film), in_lanes)
     };

@@ -5,11 +5,12 @@ mod common;
 
 use common::cornell_box;
 use glam::Vec3;
+use wavepath_stages::accel::tracer::{BvhKind, ShadowTree};
 use wavepath_stages::geometry::surface::SHADOW_EPSILON;
 use wavepath_stages::geometry::surface::{offset_origin, point_from_barycentric};
 use wavepath_stages::light::environment::Environment;
 use wavepath_stages::sampling::rng::uniform;
-use wavepath_stages::world::{BvhKind, ShadowTree, World};
+use wavepath_stages::world::World;
 
 /// The Cornell box's world, built as `wavepath render` builds it.
 fn cornell_world() -> World {
@@ -23,9 +24,9 @@ fn the_cornell_box_leaves_its_walls_and_the_boxes_bottoms_out_of_shadow_rays() {
     // which pokes 0.01 through the floor: 10 of 36. The floor stays, as it must: that
     // bottom's corners lie below it, so it has scene on both sides.
     assert!(
-        matches!(world.shadow_tree, ShadowTree::Occluders(_, 10)),
+        matches!(world.tracer.shadow_tree, ShadowTree::Occluders(_, 10)),
         "expected 10 triangles left out, got {}",
-        match &world.shadow_tree {
+        match &world.tracer.shadow_tree {
             ShadowTree::Occluders(_, n) => n.to_string(),
             ShadowTree::Whole(reason) => reason.to_string(),
             ShadowTree::Nothing => "all".to_string(),
@@ -43,8 +44,8 @@ fn shadow_rays_without_the_walls_find_the_same_blockers() {
     let (mut blocked, mut traced) = (0u32, 0u32);
     for i in 0..rays {
         let key = u64::from(i) << 32 | 0x5eed;
-        let triangle = ((uniform(key, 0) * world.triangles.len() as f32) as usize)
-            .min(world.triangles.len() - 1);
+        let triangle = ((uniform(key, 0) * world.tracer.triangles.len() as f32) as usize)
+            .min(world.tracer.triangles.len() - 1);
         let (u, v) = (uniform(key, 1), uniform(key, 2));
         let (b1, b2) = if u + v > 1.0 {
             (1.0 - u, 1.0 - v)
@@ -66,8 +67,8 @@ fn shadow_rays_without_the_walls_find_the_same_blockers() {
         let span = offset_origin(&light.point, light.normal, -direction) - origin;
         let length = span.length();
         let (direction, distance) = (span / length, length * (1.0 - SHADOW_EPSILON));
-        let whole = world.occluded(origin, direction, distance);
-        let occluders = world.shadow_blocked(origin, direction, distance);
+        let whole = world.tracer.occluded(origin, direction, distance);
+        let occluders = world.tracer.shadow_blocked(origin, direction, distance);
         assert_eq!(
             whole, occluders,
             "ray {i} from triangle {triangle}: {origin} along {direction} for {distance}"
@@ -89,5 +90,5 @@ fn a_scene_with_an_environment_traces_shadow_rays_against_every_triangle() {
     let mut input = prepared.scene.input.clone();
     input.environment = Some(Environment::Constant(Vec3::ONE));
     let world = World::build(&input, prepared.world.camera, BvhKind::Bvh8).expect("world builds");
-    assert!(matches!(world.shadow_tree, ShadowTree::Whole(_)));
+    assert!(matches!(world.tracer.shadow_tree, ShadowTree::Whole(_)));
 }

@@ -10,12 +10,13 @@ use common::{
 use glam::{DVec3, Vec3};
 use wavepath::pipeline::{PipelineKind, RenderSettings, render};
 use wavepath::prepare::{Overrides, prepare};
+use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::camera::Camera;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::film::tile::{FilmTile, Tile};
 use wavepath_stages::material::bsdf::Bsdf;
 use wavepath_stages::stage::accumulate::accumulate;
-use wavepath_stages::world::{BvhKind, InputTriangle, Material, SceneInput, World};
+use wavepath_stages::world::{InputTriangle, Material, SceneInput, World};
 
 /// Irradiance at `x` (normal `n`) from a uniform Lambertian polygon of radiance 1 (Lambert's
 /// formula): E = ½ |Σᵢ Θᵢ (Γᵢ · n)|, Θᵢ the angle edge i subtends at x and Γᵢ the unit

@@ -5,10 +5,11 @@ mod common;
 
 use common::{inside_camera, inward_icosphere};
 use glam::Vec3;
+use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::camera::Camera;
 use wavepath_stages::queue::NO_HIT;
 use wavepath_stages::sampling::rng::{path_key, uniform};
-use wavepath_stages::world::{BvhKind, Material, SceneInput, World};
+use wavepath_stages::world::{Material, SceneInput, World};
 
 /// The closed mesh: a 5120-triangle geodesic sphere, lit from inside.
 fn closed_sphere() -> SceneInput {
@@ -47,7 +48,7 @@ fn rays_aimed_at_shared_edges_and_vertices_never_leave_a_closed_mesh() {
                 ) / 3f32.sqrt();
             let target = targets[i as usize % targets.len()];
             let direction = (target - origin).normalize();
-            let (_, triangle) = world.closest_hit(origin, direction);
+            let (_, triangle) = world.tracer.closest_hit(origin, direction);
             rays += 1;
             escaped += u64::from(triangle == NO_HIT);
         }
@@ -82,6 +83,7 @@ fn camera_rays_aimed_at_shared_edges_and_vertices_never_leave_a_closed_mesh() {
         let camera = Camera::look_at(origin, target, Vec3::Y, 90.0, 256, 256).expect("camera");
         let world = World::build(&scene, camera, BvhKind::Bvh8).expect("world builds");
         let bins = world
+            .tracer
             .camera_bins
             .as_ref()
             .expect("the sphere is small enough to bin");

@@ -10,9 +10,9 @@ use std::path::Path;
 use wavepath::image::Image;
 use wavepath::pipeline::PipelineKind;
 use wavepath::prepare::{Overrides, Prepared, prepare};
+use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::sampling::rng::SamplerKind;
-use wavepath_stages::world::BvhKind;
 
 /// A choice the command line takes by name: one of the stage enums, which know their names
 /// but not clap.

@@ -5,7 +5,7 @@ use super::common::{named, parse_threads, prepare_showing_progress};
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
 use wavepath::prepare::Overrides;
-use wavepath_stages::world::BvhKind;
+use wavepath_stages::accel::tracer::BvhKind;
 
 /// The arguments of `wavepath rays`.
 #[derive(clap::Args)]
@@ -68,8 +68,8 @@ pub fn rays_command(args: RaysArgs) -> Result<()> {
             seconds.sort_by(f64::total_cmp);
             let (best, median) = (seconds[0], seconds[seconds.len() / 2]);
             let n = set.origins.len();
-            let bvh8_leaves = match &world.accel {
-                wavepath_stages::world::Accel::Bvh8(bvh) => {
+            let bvh8_leaves = match &world.tracer.accel {
+                wavepath_stages::accel::tracer::Accel::Bvh8(bvh) => {
                     Some(bvh.leaves_of_one_and_two_packets())
                 }
                 _ => None,
@@ -79,7 +79,7 @@ pub fn rays_command(args: RaysArgs) -> Result<()> {
                 serde_json::json!({
                     "tracer": "wavepath",
                     "mesh": prepared.scene.name,
-                    "triangles": world.triangles.len(),
+                    "triangles": world.tracer.triangles.len(),
                     "build_s": world.build_time.as_secs_f64(),
                     "bvh": args.bvh.name(),
                     "bvh8_leaves_of_1_and_2_packets": bvh8_leaves,

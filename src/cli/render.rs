@@ -19,9 +19,9 @@ use wavepath::pipeline::PipelineKind;
 use wavepath::prepare::{Overrides, Prepared};
 use wavepath::scene::hash::Hashing;
 use wavepath::sys::atomic_file::check_writable;
+use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::sampling::rng::SamplerKind;
-use wavepath_stages::world::BvhKind;
 
 /// The arguments of `wavepath render`.
 #[derive(clap::Args)]
@@ -430,7 +430,7 @@ fn summary(
         .transpose()?;
     Ok(Summary {
         bvh_build_seconds: prepared.world.build_time.as_secs_f64(),
-        camera_bins: prepared.world.camera_bins.as_ref().map(|bins| {
+        camera_bins: prepared.world.tracer.camera_bins.as_ref().map(|bins| {
             let counts = bins.counts();
             CameraBinsSummary {
                 binned_blocks: counts.binned,
@@ -467,7 +467,7 @@ fn summary(
         scene: args.scene.display().to_string(),
         seconds: output.seconds,
         seed: settings.seed,
-        shadow_occluders_left_out: prepared.world.shadow_occluders_left_out(),
+        shadow_occluders_left_out: prepared.world.tracer.shadow_occluders_left_out(),
         specialized: settings.specialize,
         spp: run.spp(),
         stopped_by_signal: run.stopped,

@@ -60,7 +60,7 @@ impl FilmIdentity {
     pub fn new(
         scene_hash: &str,
         settings: &crate::pipeline::RenderSettings,
-        bvh: wavepath_stages::world::BvhKind,
+        bvh: wavepath_stages::accel::tracer::BvhKind,
         camera_bins: bool,
         shadow_occluders: bool,
     ) -> Self {

@@ -7,10 +7,11 @@
 //! (`--no-specialize`) every scene runs [`General`], the kernel that handles everything
 //! with run-time tests, for A/B measurements.
 
+use crate::accel::tracer::ShadowTree;
 use crate::estimator::EstimatorKind;
 use crate::kernels::{self, DiffuseLanes};
 use crate::material::bsdf::{KindSet, kinds};
-use crate::world::{ShadowTree, World};
+use crate::world::World;
 
 /// A feature set, known at compile time.
 /// The [`kinds`] of BSDF present are its [`KindSet`] mask.
@@ -206,23 +207,23 @@ pub fn left_out(world: &World, estimator: EstimatorKind, specialize: bool) -> Ve
             "at most one light patch (a triangle, or two forming a parallelogram): nothing to choose",
         );
     }
-    if let Some(bins) = &world.camera_bins {
+    if let Some(bins) = &world.tracer.camera_bins {
         let reason = kernels::camera_bins_reason(bins.counts().over == 0);
         push("intersect: BVH traversal of camera rays", &reason);
     }
-    if world.all_triangles.is_some() {
+    if world.tracer.all_triangles.is_some() {
         push(
             "intersect: BVH traversal of secondary rays",
             &kernels::rays_in_lanes_reason(),
         );
     }
-    if world.shadow_rays_in_lanes().is_some() {
+    if world.tracer.shadow_rays_in_lanes().is_some() {
         push(
             "occlude: BVH traversal of shadow rays",
             &kernels::rays_in_lanes_reason(),
         );
     }
-    match &world.shadow_tree {
+    match &world.tracer.shadow_tree {
         ShadowTree::Occluders(..) => push(
             "occlude: triangles no shadow ray can meet",
             "the whole scene and the camera lie on one side of them (a room's walls): shadow rays are tested against the others only",

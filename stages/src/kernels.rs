@@ -137,7 +137,7 @@ pub fn rays_in_lanes_reason() -> String {
 /// Which triangles the occlude stage tests sixteen shadow rays at a time against: those
 /// of the whole scene (`whole`, where shadow rays meet every triangle), those of the
 /// shadow occluders (`occluders`, where the walls are left out), or none where no shadow
-/// ray can be blocked ([`crate::world::ShadowTree`]).
+/// ray can be blocked ([`crate::accel::tracer::ShadowTree`]).
 pub fn shadow_rays_in_lanes<'a, T>(
     tree: ShadowTreeKind,
     whole: Option<&'a T>,

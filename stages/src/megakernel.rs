@@ -8,6 +8,7 @@
 //! same bits — a test oracle for the stage plumbing (queues, compaction, slots).
 
 use crate::accel::bvh8::Bvh8;
+use crate::accel::tracer::bvh8_closest_hit as closest_hit;
 use crate::estimator::Estimator;
 use crate::features::FeatureSet;
 use crate::policy::PathPolicy;
@@ -15,7 +16,7 @@ use crate::queue::{PathItem, PathQueue};
 use crate::stage::escape::escaped_radiance;
 use crate::stage::generate::{BatchSamples, camera_path};
 use crate::stage::shade::vertex::shade_vertex;
-use crate::world::{World, bvh8_closest_hit as closest_hit};
+use crate::world::World;
 use glam::Vec3;
 
 /// What the per-path loop did: the counts the stages report about themselves.
@@ -102,7 +103,7 @@ fn run<E: Estimator, F: FeatureSet>(
     start: Start<'_>,
     radiance: &mut [Vec3],
 ) -> PathLoopCounts {
-    let Some(bvh) = world.bvh8() else {
+    let Some(bvh) = world.tracer.bvh8() else {
         unreachable!("the per-path loop runs on the BVH8 only, and its caller refuses others")
     };
     let mut counts = PathLoopCounts::default();
@@ -116,8 +117,9 @@ fn run<E: Estimator, F: FeatureSet>(
                 let path = camera_path(&world.camera, batch, i);
                 radiance[path.slot as usize] = Vec3::ZERO;
                 let (x, y) = batch.tile.pixel(i % batch.tile.pixels());
-                let hit =
-                    world.camera_hit_through(x, y, path.direction, |o, d| closest_hit(bvh, o, d));
+                let hit = world
+                    .tracer
+                    .camera_hit_through(x, y, path.direction, |o, d| closest_hit(bvh, o, d));
                 (path, 0, hit)
             }
             Start::Queue(paths, bounce) => {
@@ -172,7 +174,10 @@ fn follow<E: Estimator, F: FeatureSet>(
         if let Some(shadow) = vertex.shadow {
             counts.shadow_rays += 1;
             let (o, d, t) = (shadow.origin, shadow.direction, shadow.distance);
-            if !world.shadow_blocked_through(o, d, t, |o, d, t| bvh.occluded(o, d, t)) {
+            if !world
+                .tracer
+                .shadow_blocked_through(o, d, t, |o, d, t| bvh.occluded(o, d, t))
+            {
                 *gathered += shadow.contribution;
                 counts.unblocked += 1;
             }

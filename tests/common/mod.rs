@@ -5,8 +5,9 @@ use glam::Vec3;
 use std::path::{Path, PathBuf};
 use wavepath::film::Film;
 use wavepath::pipeline::{RenderOutput, RenderSettings, render};
+use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::camera::Camera;
-use wavepath_stages::world::{BvhKind, InputTriangle, Material, SceneInput, World};
+use wavepath_stages::world::{InputTriangle, Material, SceneInput, World};
 
 /// Path of a file under the repository's `scenes/`.
 pub fn scene_path(relative: &str) -> PathBuf {

@@ -479,10 +479,11 @@ fn has_avx512() -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accel::tracer::BvhKind;
     use crate::camera::Camera;
     use crate::stage::shade::fixtures;
     use crate::test_support::lcg;
-    use crate::world::{BvhKind, InputTriangle, Material, SceneInput, World};
+    use crate::world::{InputTriangle, Material, SceneInput, World};
 
     /// The world of `positions` (one diffuse material), or `None` where this CPU has no
     /// AVX-512 and so no rays in lanes to test (said on stderr).
@@ -514,7 +515,7 @@ mod tests {
         let mut s = seed;
         let mut r = || lcg(&mut s);
         let mut targets = Vec::new();
-        for t in &world.triangles {
+        for t in &world.tracer.triangles {
             let [a, b, c] = [t.v0, t.v1, t.v2].map(Vec3::from);
             targets.extend([a, b, c, (a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5]);
         }
@@ -540,12 +541,12 @@ mod tests {
     fn both_closest(world: &World, rays: &(Vec<Vec3>, Vec<Vec3>)) -> [Vec<(u32, u32)>; 2] {
         let (origins, directions) = rays;
         let n = origins.len();
-        let lanes = world.all_triangles.as_ref().expect("rays in lanes");
+        let lanes = world.tracer.all_triangles.as_ref().expect("rays in lanes");
         let (mut t, mut triangle) = (vec![0.0; n], vec![0; n]);
         lanes.closest_hits(origins, directions, &mut t, &mut triangle);
         let in_lanes = t.iter().zip(&triangle).map(|(t, &i)| (t.to_bits(), i));
         let mut through_bvh = vec![(0, 0); n];
-        let bvh = world.bvh8().expect("a BVH8");
+        let bvh = world.tracer.bvh8().expect("a BVH8");
         bvh.closest_hits(origins, directions, |i, hit| {
             let (t, triangle) = hit.unwrap_or((f32::INFINITY, NO_HIT));
             through_bvh[i] = (t.to_bits(), triangle);
@@ -619,7 +620,7 @@ mod tests {
             positions.insert(at, copy);
         }
         let world = world_of(&positions);
-        let copies: Vec<u32> = (0..world.triangles.len() as u32)
+        let copies: Vec<u32> = (0..world.tracer.triangles.len() as u32)
             .filter(|&i| world.vertices(i) == copy)
             .collect();
         assert_eq!(copies.len(), 3);
@@ -654,13 +655,13 @@ mod tests {
                     _ => 1.5 * (lcg(&mut s) + 1.0),
                 })
                 .collect();
-            let lanes = world.all_triangles.as_ref().expect("rays in lanes");
+            let lanes = world.tracer.all_triangles.as_ref().expect("rays in lanes");
             let mut in_lanes = Vec::new();
             lanes.occluded_each(&origins, &directions, &distances, |i, b| {
                 in_lanes.push((i, b))
             });
             let mut through_bvh = Vec::new();
-            let bvh = world.bvh8().expect("a BVH8");
+            let bvh = world.tracer.bvh8().expect("a BVH8");
             bvh.occluded_each(&origins, &directions, &distances, |i, b| {
                 through_bvh.push((i, b))
             });
@@ -681,7 +682,7 @@ mod tests {
 
     #[test]
     fn only_scenes_of_at_most_most_triangles_are_traced_in_lanes() {
-        let triangles = |n| world_of(&soup(n, 8)).triangles;
+        let triangles = |n| world_of(&soup(n, 8)).tracer.triangles;
         assert_eq!(
             RaysInLanes::new(&triangles(crate::kernels::MOST_TRIANGLES)).is_some(),
             has_avx512()

@@ -1,4 +1,4 @@
-//! The ray engines: how the closest hit of a queue's rays, and whether each shadow ray is
+//! The ray engines, behind one face ([`tracer::Tracer`]): how the closest hit of a queue's rays, and whether each shadow ray is
 //! blocked, are found. wavepath's own 8-wide BVH ([`bvh8`]) is the default; obvhs's trees
 //! are there for A/B; the camera's first hits are found per pixel block where few triangles
 //! cover it ([`camera_bins`]); shadow rays test only the triangles that can block them
@@ -14,3 +14,4 @@ pub mod bvh8;
 pub mod camera_bins;
 pub mod prefetch;
 pub mod shadow_occluders;
+pub mod tracer;

@@ -10,7 +10,7 @@ use crate::world::World;
 pub fn intersect(world: &World, paths: &PathQueue, hits: &mut HitQueue) {
     let n = paths.len();
     hits.set_len(n);
-    world.closest_hits(
+    world.tracer.closest_hits(
         &paths.origin[..n],
         &paths.direction[..n],
         &mut hits.t[..n],
@@ -28,7 +28,7 @@ pub fn intersect_camera(
     paths: &PathQueue,
     hits: &mut HitQueue,
 ) {
-    if world.camera_bins.is_none() {
+    if world.tracer.camera_bins.is_none() {
         // Camera rays are the queue's rays, from the camera's origin: the BVH's batch
         // traversal ([`World::closest_hits`]) gives the same hits as `camera_hit`.
         return intersect(world, paths, hits);
@@ -38,7 +38,7 @@ pub fn intersect_camera(
     let mut slots = CameraSlots::new(batch);
     for i in 0..n {
         let (x, y, _) = slots.next();
-        let (t, triangle) = world.camera_hit(x, y, paths.direction[i]);
+        let (t, triangle) = world.tracer.camera_hit(x, y, paths.direction[i]);
         hits.t[i] = t;
         hits.triangle[i] = triangle;
     }

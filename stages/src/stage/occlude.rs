@@ -10,7 +10,7 @@ use glam::Vec3;
 pub fn occlude(world: &World, shadows: &ShadowQueue, radiance: &mut [Vec3]) -> usize {
     let n = shadows.len();
     let mut unblocked = 0;
-    world.shadows_blocked_each(
+    world.tracer.shadows_blocked_each(
         &shadows.origin[..n],
         &shadows.direction[..n],
         &shadows.distance[..n],

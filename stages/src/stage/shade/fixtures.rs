@@ -2,6 +2,7 @@
 //! (one wall and the middle emitter replaceable by other materials), a queue of paths that
 //! hit it every way, and the per-path loop's shading of that queue to compare with.
 
+use crate::accel::tracer::BvhKind;
 use crate::camera::Camera;
 use crate::estimator::Estimator;
 use crate::features::FeatureSet;
@@ -10,7 +11,7 @@ use crate::policy::Depth;
 use crate::queue::{HitQueue, PathItem, PathQueue, ShadowItem};
 use crate::stage::shade::vertex::shade_queued;
 use crate::test_support::lcg;
-use crate::world::{BvhKind, InputTriangle, Material, SceneInput, World};
+use crate::world::{InputTriangle, Material, SceneInput, World};
 use glam::Vec3;
 
 /// A closed box with diffuse walls (one black), a light filling the ceiling facing in,
