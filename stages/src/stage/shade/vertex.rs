@@ -15,7 +15,7 @@ use crate::queue::NO_HIT;
 use crate::queue::{HitQueue, PathItem, PathQueue, ShadowItem};
 use crate::sampling::rng::{dim, uniform, uniform2};
 use crate::sampling::warp::{UNIFORM_HEMISPHERE_PDF, orthonormal_basis, uniform_hemisphere};
-use crate::world::{Surface, World};
+use crate::world::{Material, Surface, World};
 use glam::{Vec2, Vec3};
 
 /// What one shade call did.
@@ -123,32 +123,74 @@ pub(super) fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     batches: Batches<'_>,
 ) -> Vertex {
     let mut vertex = Vertex::default();
-    let environment_selection = world.environment_selection;
-    let lights = &world.lights;
-    let Depth { bounce, last } = depth;
-    let d = |which| dim::at_bounce(bounce, which);
-
     if triangle == NO_HIT {
         path.alive = false;
         vertex.missed = true;
         return vertex;
     }
-    let ray_direction = path.direction;
-    let wo_world = -ray_direction;
-    let key = path.key;
-    let throughput = path.throughput;
     let surface = world.surfaces[triangle as usize];
     let material = world.materials[surface.material as usize];
     let hit = batches
         .hit
-        .unwrap_or_else(|| hit_point(world.vertices(triangle), path.origin, ray_direction));
-    let bsdf = match (F::TEXTURES, material.texture, &world.texcoords) {
+        .unwrap_or_else(|| hit_point(world.vertices(triangle), path.origin, path.direction));
+    let (bsdf, texture_lookup) = textured_bsdf::<F>(world, &material, triangle, &hit);
+    vertex.texture_lookup = texture_lookup;
+
+    // Emission seen by this ray. Emitters are one-sided: they emit towards their
+    // counter-clockwise normal.
+    let front = path.direction.dot(surface.normal) < 0.0;
+    if front && material.is_emissive() {
+        let weight =
+            emission_weight::<E>(depth.bounce, path.prev_pdf, t, -path.direction, &surface);
+        if weight > 0.0 {
+            *radiance += path.throughput * material.emission * weight;
+        }
+    }
+
+    let frame = shading_frame::<F>(world, &bsdf, &surface, front, triangle, &hit);
+    let wo = frame.local_direction(-path.direction);
+
+    // Contribution from the light source.
+    if E::NEE && !bsdf.is_delta_among::<F>() {
+        vertex.shadow =
+            sample_light::<E, F>(world, depth, path, &hit, &frame, &bsdf, wo, batches.nee);
+    }
+
+    // Contribution from other reflectors: one continuation direction.
+    vertex.dielectric =
+        kinds::has(F::KINDS, kinds::DIELECTRIC) && matches!(bsdf, Bsdf::Dielectric { .. });
+    if depth.last {
+        path.alive = false;
+        return vertex;
+    }
+    continue_path::<E, F>(
+        depth,
+        path,
+        &hit,
+        &frame,
+        &bsdf,
+        wo,
+        batches.bounce,
+        batches.path,
+    );
+    vertex
+}
+
+/// The BSDF of `material` at `hit` on `triangle`, its texture applied where the scene has
+/// textures; and whether a texture was looked up.
+#[inline(always)]
+fn textured_bsdf<F: FeatureSet>(
+    world: &World,
+    material: &Material,
+    triangle: u32,
+    hit: &SurfacePoint,
+) -> (Bsdf, bool) {
+    match (F::TEXTURES, material.texture, &world.texcoords) {
         (true, Some(texture), Some(uvs)) => {
             let [a, b, c] = uvs[triangle as usize];
             let uv = hit.barycentric.x * a + hit.barycentric.y * b + hit.barycentric.z * c;
-            vertex.texture_lookup = true;
             let texel = world.textures[texture as usize].bilinear(uv);
-            match material.bsdf {
+            let bsdf = match material.bsdf {
                 Bsdf::Lambertian { reflectance } => Bsdf::Lambertian {
                     reflectance: reflectance * texel,
                 },
@@ -162,24 +204,57 @@ pub(super) fn shade_vertex_with<E: Estimator, F: FeatureSet>(
                     alpha,
                 },
                 other => other,
-            }
+            };
+            (bsdf, true)
         }
-        _ => material.bsdf,
-    };
-    let p = hit.position;
+        _ => (material.bsdf, false),
+    }
+}
 
-    // Emission seen by this ray. Emitters are one-sided: they emit towards their
-    // counter-clockwise normal.
-    let front = ray_direction.dot(surface.normal) < 0.0;
-    if front && material.is_emissive() {
-        let weight = emission_weight::<E>(bounce, path.prev_pdf, t, wo_world, &surface);
-        if weight > 0.0 {
-            *radiance += throughput * material.emission * weight;
-        }
+/// The shading frame at a hit: the geometric normal on the side the BSDF shades, the
+/// shading normal, and a tangent basis around it.
+#[derive(Clone, Copy)]
+struct Frame {
+    /// The geometric normal, flipped to the side the ray arrived from for reflectors.
+    geometric: Vec3,
+    /// The shading normal (interpolated from vertex normals where the scene has them).
+    normal: Vec3,
+    /// The first tangent.
+    tangent: Vec3,
+    /// The second tangent.
+    bitangent: Vec3,
+}
+
+impl Frame {
+    /// World direction `v` in the frame's coordinates (the shading normal is z).
+    #[inline(always)]
+    fn local_direction(&self, v: Vec3) -> Vec3 {
+        Vec3::new(
+            v.dot(self.tangent),
+            v.dot(self.bitangent),
+            v.dot(self.normal),
+        )
     }
 
-    // The shading frame. Reflectors shade on the side the ray arrived from; a dielectric
-    // keeps its outside (counter-clockwise) normal, so wo.z < 0 means "inside".
+    /// Local direction `v` in world coordinates.
+    #[inline(always)]
+    fn world_direction(&self, v: Vec3) -> Vec3 {
+        self.tangent * v.x + self.bitangent * v.y + self.normal * v.z
+    }
+}
+
+/// The [`Frame`] at `hit` on `triangle`, hit from the front (counter-clockwise side) or not.
+/// Reflectors shade on the side the ray arrived from; a dielectric keeps its outside
+/// (counter-clockwise) normal, so wo.z < 0 means "inside".
+#[inline(always)]
+fn shading_frame<F: FeatureSet>(
+    world: &World,
+    bsdf: &Bsdf,
+    surface: &Surface,
+    front: bool,
+    triangle: u32,
+    hit: &SurfacePoint,
+) -> Frame {
     let geometric = if bsdf.is_two_sided_reflector_among::<F>() && !front {
         -surface.normal
     } else {
@@ -196,125 +271,162 @@ pub(super) fn shade_vertex_with<E: Estimator, F: FeatureSet>(
         geometric
     };
     let (tangent, bitangent) = orthonormal_basis(normal);
-    let to_local = |v: Vec3| Vec3::new(v.dot(tangent), v.dot(bitangent), v.dot(normal));
-    let wo = to_local(wo_world);
-
-    // Contribution from the light source: x' with density pdf_area per unit area, which
-    // dω = cos θ' dA / |x' − p|² turns into light_pdf per solid angle.
-    if E::NEE && !bsdf.is_delta_among::<F>() {
-        // One patch and no environment leave nothing to choose: skip that number's hash.
-        let u_select = if F::ENVIRONMENT || lights.needs_selection() {
-            uniform(key, d(dim::LIGHT_SELECT))
-        } else {
-            0.0
-        };
-        let u_point = Vec2::from(uniform2(key, d(dim::LIGHT_U)));
-        let deferred = match (batches.nee, bsdf) {
-            (Some(batch), Bsdf::Lambertian { reflectance }) if !F::ENVIRONMENT => {
-                batch.push(NeeJob {
-                    position: hit.position,
-                    error: hit.error,
-                    extent: hit.extent,
-                    geometric,
-                    normal,
-                    wo_z: wo.z,
-                    reflectance,
-                    throughput,
-                    light: lights.select(u_select.min(1.0 - f32::EPSILON)) as u32,
-                    u_point,
-                    slot: path.slot,
-                });
-                true
-            }
-            _ => false,
-        };
-        let light = if deferred {
-            None
-        } else if F::ENVIRONMENT && (u_select < environment_selection || lights.is_empty()) {
-            world.environment.as_ref().map(|environment| {
-                let s = environment.sample(u_point);
-                LightPoint {
-                    direction: s.direction,
-                    radiance: s.radiance,
-                    pdf: s.pdf * environment_selection,
-                    target: None,
-                }
-            })
-        } else {
-            let u = if F::ENVIRONMENT {
-                (u_select - environment_selection) / (1.0 - environment_selection)
-            } else {
-                u_select
-            };
-            let l = lights.sample(u.min(1.0 - f32::EPSILON), u_point);
-            let to_light = l.position - p;
-            let distance_sq = to_light.length_squared();
-            let direction = to_light / distance_sq.sqrt();
-            let cos_theta_light = -l.normal.dot(direction);
-            (cos_theta_light > 0.0 && distance_sq > 0.0).then(|| LightPoint {
-                direction,
-                radiance: l.emission,
-                pdf: l.pdf_area * (1.0 - environment_selection) * distance_sq / cos_theta_light,
-                target: Some((l.point, l.normal)),
-            })
-        };
-        if let Some(light) = light.filter(|l| l.pdf > 0.0 && geometric.dot(l.direction) > 0.0) {
-            let wi = to_local(light.direction);
-            let f_cos = bsdf.eval_among::<F>(wo, wi);
-            if f_cos.max_element() > 0.0 {
-                let weight = if E::MIS && !last {
-                    power_heuristic(light.pdf, bsdf.pdf_among::<F>(wo, wi))
-                } else {
-                    1.0
-                };
-                let contribution = throughput * f_cos * light.radiance * (weight / light.pdf);
-                if contribution.max_element() > 0.0 {
-                    let origin = offset_origin(&hit, geometric, light.direction);
-                    let (direction, distance) = match light.target {
-                        // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing
-                        // ray aimed at a point exactly on the emitter's plane would
-                        // otherwise cross that plane within rounding of the point and
-                        // be counted as blocked.
-                        Some((point, normal)) => {
-                            let span = offset_origin(&point, normal, -light.direction) - origin;
-                            let length = span.length();
-                            (span / length, length * (1.0 - SHADOW_EPSILON))
-                        }
-                        None => (light.direction, f32::INFINITY),
-                    };
-                    vertex.shadow = Some(ShadowItem {
-                        origin,
-                        direction,
-                        distance,
-                        contribution,
-                        slot: 0,
-                    });
-                }
-            }
-        }
+    Frame {
+        geometric,
+        normal,
+        tangent,
+        bitangent,
     }
+}
 
-    // Contribution from other reflectors: one continuation direction.
-    vertex.dielectric =
-        kinds::has(F::KINDS, kinds::DIELECTRIC) && matches!(bsdf, Bsdf::Dielectric { .. });
-    if last {
-        path.alive = false;
-        return vertex;
-    }
-    let u = Vec2::from(uniform2(key, d(dim::DIRECTION_U)));
-    if let (Some(batch), Bsdf::Lambertian { reflectance }) = (batches.bounce, bsdf) {
-        batch.push(BounceJob {
-            path: batches.path,
+/// NEE at a non-delta vertex: a point x' on the lights with density pdf_area per unit
+/// area, which dω = cos θ' dA / |x' − p|² turns into light_pdf per solid angle, and the
+/// shadow ray that would carry its contribution (its `slot` 0: the caller's goes there).
+/// A diffuse vertex lit by triangles hands its sample to `nee` instead, where given.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn sample_light<E: Estimator, F: FeatureSet>(
+    world: &World,
+    depth: Depth,
+    path: &PathItem,
+    hit: &SurfacePoint,
+    frame: &Frame,
+    bsdf: &Bsdf,
+    wo: Vec3,
+    nee: Option<&mut NeeBatch>,
+) -> Option<ShadowItem> {
+    let environment_selection = world.environment_selection;
+    let lights = &world.lights;
+    let (key, throughput) = (path.key, path.throughput);
+    let d = |which| dim::at_bounce(depth.bounce, which);
+    let Frame {
+        geometric, normal, ..
+    } = *frame;
+    // One patch and no environment leave nothing to choose: skip that number's hash.
+    let u_select = if F::ENVIRONMENT || lights.needs_selection() {
+        uniform(key, d(dim::LIGHT_SELECT))
+    } else {
+        0.0
+    };
+    let u_point = Vec2::from(uniform2(key, d(dim::LIGHT_U)));
+    if let (Some(batch), Bsdf::Lambertian { reflectance }) = (nee, *bsdf)
+        && !F::ENVIRONMENT
+    {
+        batch.push(NeeJob {
             position: hit.position,
             error: hit.error,
             extent: hit.extent,
+            geometric,
             normal,
+            wo_z: wo.z,
+            reflectance,
+            throughput,
+            light: lights.select(u_select.min(1.0 - f32::EPSILON)) as u32,
+            u_point,
+            slot: path.slot,
+        });
+        return None;
+    }
+    let light = if F::ENVIRONMENT && (u_select < environment_selection || lights.is_empty()) {
+        world.environment.as_ref().map(|environment| {
+            let s = environment.sample(u_point);
+            LightPoint {
+                direction: s.direction,
+                radiance: s.radiance,
+                pdf: s.pdf * environment_selection,
+                target: None,
+            }
+        })
+    } else {
+        let u = if F::ENVIRONMENT {
+            (u_select - environment_selection) / (1.0 - environment_selection)
+        } else {
+            u_select
+        };
+        let l = lights.sample(u.min(1.0 - f32::EPSILON), u_point);
+        let to_light = l.position - hit.position;
+        let distance_sq = to_light.length_squared();
+        let direction = to_light / distance_sq.sqrt();
+        let cos_theta_light = -l.normal.dot(direction);
+        (cos_theta_light > 0.0 && distance_sq > 0.0).then(|| LightPoint {
+            direction,
+            radiance: l.emission,
+            pdf: l.pdf_area * (1.0 - environment_selection) * distance_sq / cos_theta_light,
+            target: Some((l.point, l.normal)),
+        })
+    };
+    let light = light.filter(|l| l.pdf > 0.0 && geometric.dot(l.direction) > 0.0)?;
+    let wi = frame.local_direction(light.direction);
+    let f_cos = bsdf.eval_among::<F>(wo, wi);
+    // Tested for "positive", so that a NaN queues nothing.
+    let reflects = f_cos.max_element() > 0.0;
+    if !reflects {
+        return None;
+    }
+    let weight = if E::MIS && !depth.last {
+        power_heuristic(light.pdf, bsdf.pdf_among::<F>(wo, wi))
+    } else {
+        1.0
+    };
+    let contribution = throughput * f_cos * light.radiance * (weight / light.pdf);
+    let contributes = contribution.max_element() > 0.0;
+    if !contributes {
+        return None;
+    }
+    let origin = offset_origin(hit, geometric, light.direction);
+    let (direction, distance) = match light.target {
+        // Both ends leave their surfaces (pbrt's SpawnRayTo): a grazing ray aimed at a
+        // point exactly on the emitter's plane would otherwise cross that plane within
+        // rounding of the point and be counted as blocked.
+        Some((point, normal)) => {
+            let span = offset_origin(&point, normal, -light.direction) - origin;
+            let length = span.length();
+            (span / length, length * (1.0 - SHADOW_EPSILON))
+        }
+        None => (light.direction, f32::INFINITY),
+    };
+    Some(ShadowItem {
+        origin,
+        direction,
+        distance,
+        contribution,
+        slot: 0,
+    })
+}
+
+/// The continuation of a path at a vertex that is not its last: a direction from the BSDF
+/// (or the uniform hemisphere, for the estimators that sample it), written into `path`,
+/// or the path ended where the sample carries nothing. A diffuse vertex hands its
+/// continuation to `bounce` instead, where given, as path `index` of the queue.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn continue_path<E: Estimator, F: FeatureSet>(
+    depth: Depth,
+    path: &mut PathItem,
+    hit: &SurfacePoint,
+    frame: &Frame,
+    bsdf: &Bsdf,
+    wo: Vec3,
+    bounce: Option<&mut BounceBatch>,
+    index: u32,
+) {
+    let key = path.key;
+    let throughput = path.throughput;
+    let d = |which| dim::at_bounce(depth.bounce, which);
+    let u = Vec2::from(uniform2(key, d(dim::DIRECTION_U)));
+    if let (Some(batch), Bsdf::Lambertian { reflectance }) = (bounce, *bsdf) {
+        batch.push(BounceJob {
+            path: index,
+            position: hit.position,
+            error: hit.error,
+            extent: hit.extent,
+            normal: frame.normal,
             wo_z: wo.z,
             reflectance,
             throughput,
             u,
         });
-        return vertex;
+        return;
     }
     let sample = if E::UNIFORM_HEMISPHERE && !bsdf.is_delta_among::<F>() {
         let mut wi = uniform_hemisphere(u);
@@ -334,26 +446,25 @@ pub(super) fn shade_vertex_with<E: Estimator, F: FeatureSet>(
     };
     let Some(sample) = sample.filter(|s| s.weight.max_element() > 0.0) else {
         path.alive = false;
-        return vertex;
+        return;
     };
-    let next = tangent * sample.wi.x + bitangent * sample.wi.y + normal * sample.wi.z;
+    let next = frame.world_direction(sample.wi);
+    let geometric = frame.geometric;
     if F::SMOOTH {
         // With shading normals a lobe can point to the wrong side of the true surface
         // (a reflection below it, a refraction that does not cross it): end such paths
         // rather than leak light through the surface.
         let reflected = sample.wi.z * wo.z > 0.0;
-        if (geometric.dot(next) * geometric.dot(wo_world) > 0.0) != reflected {
+        if (geometric.dot(next) * geometric.dot(-path.direction) > 0.0) != reflected {
             path.alive = false;
-            return vertex;
+            return;
         }
     }
     path.throughput = throughput * sample.weight;
     path.eta_scale *= sample.eta * sample.eta;
     path.prev_pdf = if sample.delta { 0.0 } else { sample.pdf };
-    path.origin = offset_origin(&hit, geometric, next);
+    path.origin = offset_origin(hit, geometric, next);
     path.direction = next;
-
-    vertex
 }
 
 /// Adds the emission `emission` of `surface`, which path `i`'s ray (vertex `bounce`) hit
