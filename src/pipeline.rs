@@ -18,12 +18,11 @@ use anyhow::{Context, Result, bail};
 use crossbeam::utils::CachePadded;
 use glam::Vec3;
 use rayon::prelude::*;
-use std::marker::PhantomData;
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::time::Instant;
-use wavepath_stages::estimator::{Estimator, EstimatorKind, KernelVisitor, MAX_VERTICES};
-use wavepath_stages::features::{FeatureSet, SceneFeatures, Specialized, dispatch};
+use wavepath_stages::estimator::{Estimator, EstimatorKind, MAX_VERTICES};
+use wavepath_stages::features::{FeatureSet, Kernel, SceneFeatures, dispatch};
 use wavepath_stages::film::tile::FilmTile;
 use wavepath_stages::kernels;
 use wavepath_stages::megakernel::{finish_paths, trace_paths};
@@ -448,7 +447,7 @@ fn render_samples_with(
                     samples,
                     scratch: &mut guard,
                 };
-                settings.estimator.with_kernel(RunBatch { batch, features });
+                dispatch(settings.estimator, features, settings.specialize, batch);
             });
         });
         next_sample = first + samples;
@@ -484,19 +483,6 @@ fn render_samples_with(
     })
 }
 
-/// Runs a batch with the estimator kernel chosen at run time.
-struct RunBatch<'a> {
-    batch: Batch<'a>,
-    features: SceneFeatures,
-}
-
-impl KernelVisitor for RunBatch<'_> {
-    type Output = ();
-    fn visit<E: Estimator>(self) {
-        self.batch.run_with::<E>(self.features);
-    }
-}
-
 /// One batch: samples `first .. first + samples` of every pixel of `tile`.
 struct Batch<'a> {
     world: &'a World,
@@ -519,34 +505,17 @@ impl Batch<'_> {
             sampler: self.settings.sampler,
         }
     }
-
-    /// Traces the batch with estimator `E` and the kernels compiled for `features`.
-    fn run_with<E: Estimator>(self, features: SceneFeatures) {
-        let specialize = self.settings.specialize;
-        dispatch(
-            features,
-            specialize,
-            WithEstimator::<E> {
-                batch: self,
-                estimator: PhantomData,
-            },
-        );
-    }
 }
 
-/// A batch and its estimator, waiting for the feature set ([`dispatch`]).
-struct WithEstimator<'a, E> {
-    batch: Batch<'a>,
-    estimator: PhantomData<E>,
-}
-
-impl<E: Estimator> Specialized for WithEstimator<'_, E> {
+/// A batch runs with the estimator and feature set [`dispatch`] chose, on the pipeline the
+/// settings name.
+impl Kernel for Batch<'_> {
     type Output = ();
 
-    fn run<F: FeatureSet>(self) {
-        match self.batch.settings.pipeline {
-            PipelineKind::Wavefront => trace_batch::<E, F>(self.batch),
-            PipelineKind::Megakernel => loop_batch::<E, F>(self.batch),
+    fn run<E: Estimator, F: FeatureSet>(self) {
+        match self.settings.pipeline {
+            PipelineKind::Wavefront => trace_batch::<E, F>(self),
+            PipelineKind::Megakernel => loop_batch::<E, F>(self),
         }
     }
 }

@@ -168,7 +168,8 @@ pub fn power_heuristic(pdf: f32, other: f32) -> f32 {
 }
 
 /// Code generic over an estimator kernel, run for the kernel an [`EstimatorKind`] chosen at
-/// run time stands for ([`EstimatorKind::with_kernel`]).
+/// run time stands for ([`EstimatorKind::with_kernel`]); renders go through
+/// [`crate::features::dispatch`], which adds the feature set.
 pub trait KernelVisitor {
     /// What the code returns.
     type Output;

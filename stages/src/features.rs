@@ -2,13 +2,14 @@
 //! set, so a feature the scene lacks is absent from the machine code rather than tested on
 //! every ray.
 //!
-//! The scene is analysed once ([`SceneFeatures::of`]); [`dispatch`] turns the answer into a
-//! [`Features`] type and runs the caller's generic code with it. With specialisation off
+//! The scene is analysed once ([`SceneFeatures::of`]); [`dispatch`] turns the answer and the
+//! estimator into types ([`Features`], an [`Estimator`]) and runs the caller's [`Kernel`]
+//! with them. With specialisation off
 //! (`--no-specialize`) every scene runs [`General`], the kernel that handles everything
 //! with run-time tests, for A/B measurements.
 
 use crate::accel::tracer::ShadowTree;
-use crate::estimator::EstimatorKind;
+use crate::estimator::{Estimator, EstimatorKind, KernelVisitor};
 use crate::kernels::{self, DiffuseLanes};
 use crate::material::bsdf::{KindSet, kinds};
 use crate::world::World;
@@ -104,57 +105,90 @@ impl SceneFeatures {
     }
 }
 
-/// Generic code run with the feature set a scene needs (a generic closure, which Rust
-/// spells as a trait).
-pub trait Specialized {
+/// Code generic over the estimator kernel and the feature set it runs with: one render
+/// batch, compiled once per pair (a generic closure, which Rust spells as a trait).
+pub trait Kernel {
     /// What the code returns.
     type Output;
-    /// Runs the code compiled for `F`.
-    fn run<F: FeatureSet>(self) -> Self::Output;
+    /// Runs the code compiled for estimator kernel `E` and feature set `F`.
+    fn run<E: Estimator, F: FeatureSet>(self) -> Self::Output;
 }
 
-/// Runs `code` with the feature set of `scene`, or with [`General`] when `specialize` is
-/// false.
-pub fn dispatch<S: Specialized>(scene: SceneFeatures, specialize: bool, code: S) -> S::Output {
-    if !specialize {
-        return code.run::<General>();
-    }
-    if scene.smooth {
-        with_smooth::<S, true>(scene, code)
-    } else {
-        with_smooth::<S, false>(scene, code)
+/// Runs `kernel` with the estimator kernel `estimator` stands for
+/// ([`EstimatorKind::with_kernel`]) and the feature set of `scene`, or with [`General`]
+/// when `specialize` is false: the one place where run-time choices become types.
+pub fn dispatch<K: Kernel>(
+    estimator: EstimatorKind,
+    scene: SceneFeatures,
+    specialize: bool,
+    kernel: K,
+) -> K::Output {
+    estimator.with_kernel(WithFeatures {
+        kernel,
+        scene,
+        specialize,
+    })
+}
+
+/// A kernel waiting for its estimator type, then its feature set.
+struct WithFeatures<K> {
+    kernel: K,
+    scene: SceneFeatures,
+    specialize: bool,
+}
+
+impl<K: Kernel> KernelVisitor for WithFeatures<K> {
+    type Output = K::Output;
+
+    fn visit<E: Estimator>(self) -> K::Output {
+        let Self {
+            kernel,
+            scene,
+            specialize,
+        } = self;
+        if !specialize {
+            return kernel.run::<E, General>();
+        }
+        if scene.smooth {
+            with_smooth::<K, E, true>(scene, kernel)
+        } else {
+            with_smooth::<K, E, false>(scene, kernel)
+        }
     }
 }
 
-fn with_smooth<S: Specialized, const SMOOTH: bool>(scene: SceneFeatures, code: S) -> S::Output {
+fn with_smooth<K: Kernel, E: Estimator, const SMOOTH: bool>(
+    scene: SceneFeatures,
+    kernel: K,
+) -> K::Output {
     if scene.environment {
-        with_environment::<S, SMOOTH, true>(scene, code)
+        with_environment::<K, E, SMOOTH, true>(scene, kernel)
     } else {
-        with_environment::<S, SMOOTH, false>(scene, code)
+        with_environment::<K, E, SMOOTH, false>(scene, kernel)
     }
 }
 
-fn with_environment<S: Specialized, const SMOOTH: bool, const ENV: bool>(
+fn with_environment<K: Kernel, E: Estimator, const SMOOTH: bool, const ENV: bool>(
     scene: SceneFeatures,
-    code: S,
-) -> S::Output {
+    kernel: K,
+) -> K::Output {
     if scene.textures {
-        with_textures::<S, SMOOTH, ENV, true>(scene, code)
+        with_textures::<K, E, SMOOTH, ENV, true>(scene, kernel)
     } else {
-        with_textures::<S, SMOOTH, ENV, false>(scene, code)
+        with_textures::<K, E, SMOOTH, ENV, false>(scene, kernel)
     }
 }
 
-fn with_textures<S: Specialized, const SMOOTH: bool, const ENV: bool, const TEX: bool>(
+fn with_textures<K: Kernel, E: Estimator, const SMOOTH: bool, const ENV: bool, const TEX: bool>(
     scene: SceneFeatures,
-    code: S,
-) -> S::Output {
+    kernel: K,
+) -> K::Output {
     const DIFFUSE: u8 = KIND_MASKS[0];
     const OPAQUE: u8 = KIND_MASKS[1];
     match scene.kind_mask() {
-        DIFFUSE => code.run::<Features<SMOOTH, ENV, TEX, DIFFUSE>>(),
-        OPAQUE => code.run::<Features<SMOOTH, ENV, TEX, OPAQUE>>(),
-        _ => code.run::<Features<SMOOTH, ENV, TEX, { kinds::ALL }>>(),
+        DIFFUSE => kernel.run::<E, Features<SMOOTH, ENV, TEX, DIFFUSE>>(),
+        OPAQUE => kernel.run::<E, Features<SMOOTH, ENV, TEX, OPAQUE>>(),
+        _ => kernel.run::<E, Features<SMOOTH, ENV, TEX, { kinds::ALL }>>(),
     }
 }
 
