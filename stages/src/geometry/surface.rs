@@ -26,7 +26,9 @@
 //! (`tests/environment.rs`). The γ₁₆ term keeps the box from vanishing for a point exactly
 //! on an axis plane through the origin.
 
+use crate::simd::vec3x8::{Lanes3, clamp, cross};
 use glam::Vec3;
+use wide::f32x8;
 
 /// γ(n) of Higham's error analysis: the bound on the relative error of n rounded f32
 /// operations (unit roundoff 2⁻²⁴).
@@ -155,6 +157,101 @@ pub fn offset_origin(point: &SurfacePoint, normal: Vec3, towards: Vec3) -> Vec3 
     point.position + distance * n
 }
 
+// The 8-lane twins of the functions above, operation for operation, for the lane kernels.
+
+/// A surface point's lanes: [`SurfacePoint`] without the barycentrics.
+pub struct PointLanes {
+    /// The interpolated positions.
+    pub position: Lanes3,
+    /// Per-coordinate bounds on their rounding errors.
+    pub error: Lanes3,
+    /// The triangles' extents.
+    pub extent: f32x8,
+}
+
+/// [`offset_origin`], lane by lane.
+#[inline(always)]
+pub fn offset_origin_lanes(point: &PointLanes, normal: Lanes3, towards: Lanes3) -> Lanes3 {
+    let n = Lanes3::select(towards.dot(normal).simd_lt(f32x8::ZERO), -normal, normal);
+    let magnitude = point
+        .position
+        .abs()
+        .max_element()
+        .max(point.error.max_element());
+    let scale = magnitude.min(point.extent);
+    let distance = normal.abs().dot(point.error) + f32x8::splat(EXTENT_ULPS * f32::EPSILON) * scale;
+    point.position + n.scale(distance)
+}
+
+/// [`point_from_barycentric`] lane by lane: the points with barycentrics
+/// (1 − b1 − b2, b1, b2) on triangles (`v0`, `v1`, `v2`), and those barycentrics.
+#[inline(always)]
+pub fn point_from_barycentric_lanes(
+    v0: Lanes3,
+    v1: Lanes3,
+    v2: Lanes3,
+    b1: f32x8,
+    b2: f32x8,
+) -> (PointLanes, Lanes3) {
+    let (e1, e2) = (v1 - v0, v2 - v0);
+    let (d1, d2) = (e1.scale(b1), e2.scale(b2));
+    let position = v0 + (d1 + d2);
+    let extent = e1.abs().max(e2.abs()).max((v2 - v1).abs()).max_element();
+    let point = PointLanes {
+        position,
+        error: position.abs().scale(f32x8::splat(gamma(1)))
+            + (d1.abs() + d2.abs()).scale(f32x8::splat(gamma(5)))
+            + Lanes3::splat(Vec3::splat(gamma(16))).scale(extent),
+        extent,
+    };
+    let barycentric = Lanes3 {
+        x: f32x8::ONE - b1 - b2,
+        y: b1,
+        z: b2,
+    };
+    (point, barycentric)
+}
+
+/// [`hit_point`] lane by lane: where each ray (`origin`, `direction`) meets
+/// the plane of its triangle, and the point's barycentrics.
+#[inline(always)]
+pub fn hit_point_lanes(
+    v0: Lanes3,
+    v1: Lanes3,
+    v2: Lanes3,
+    origin: Lanes3,
+    direction: Lanes3,
+) -> (PointLanes, Lanes3) {
+    let e1 = v1 - v0;
+    let e2 = v2 - v0;
+    let p = cross(direction, e2);
+    let inv_det = f32x8::ONE / e1.dot(p);
+    let s = origin - v0;
+    let q = cross(s, e1);
+    let b1 = s.dot(p) * inv_det;
+    let b1 = b1
+        .is_nan()
+        .select(f32x8::ZERO, clamp(b1, f32x8::ZERO, f32x8::ONE));
+    let b2 = clamp(direction.dot(q) * inv_det, f32x8::ZERO, f32x8::ONE - b1);
+    // surface::edge_margin, lane by lane, where any lane is near an edge.
+    let near = f32x8::splat(NEAR_EDGE);
+    let far = b1.simd_ge(near) & b2.simd_ge(near) & (f32x8::ONE - b1 - b2).simd_ge(near);
+    if far.to_bitmask() == 0xFF {
+        return point_from_barycentric_lanes(v0, v1, v2, b1, b2);
+    }
+    let (on_edge, _) = point_from_barycentric_lanes(v0, v1, v2, b1, b2);
+    let magnitude = on_edge.position.abs().max_element();
+    let margin = f32x8::splat(2.0 * EXTENT_ULPS * f32::EPSILON)
+        * magnitude.fast_min(on_edge.extent)
+        / on_edge.extent;
+    let margin = margin
+        .simd_gt(f32x8::ZERO)
+        .select(margin.fast_min(f32x8::splat(0.25)), f32x8::ZERO);
+    let b1 = clamp(b1, margin, f32x8::ONE - f32x8::splat(2.0) * margin);
+    let b2 = clamp(b2, margin, (f32x8::ONE - b1 - margin).fast_max(margin));
+    point_from_barycentric_lanes(v0, v1, v2, b1, b2)
+}
+
 /// Shadow rays stop this fraction short of the emitter, so that they do not hit the
 /// emitter itself (pbrt's `ShadowEpsilon`).
 pub const SHADOW_EPSILON: f32 = 1e-4;
@@ -162,6 +259,7 @@ pub const SHADOW_EPSILON: f32 = 1e-4;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::lcg;
 
     #[test]
     fn a_ray_in_the_triangles_plane_gives_a_nan_point_not_a_panic() {
@@ -228,5 +326,58 @@ mod tests {
             offset_origin(&p, Vec3::Y, Vec3::Y).y > p.error.y,
             "the origin leaves the error box"
         );
+    }
+
+    const LANES: usize = 8;
+
+    /// The same bits, or both NaN (whose payload the instruction order may change).
+    fn same(a: f32, b: f32) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    fn same3(a: Vec3, b: Vec3) -> bool {
+        (0..3).all(|i| same(a[i], b[i]))
+    }
+
+    #[test]
+    fn lanes_give_the_scalar_hit_points_bit_for_bit() {
+        let mut state = 3;
+        let mut r = move || lcg(&mut state);
+        for _ in 0..500 {
+            // Triangles of every size and place, among them slivers, with rays through,
+            // beside (clamped barycentrics) and parallel to them.
+            let scale = 10f32.powi((r() * 8.0) as i32 - 4);
+            let v: [[Vec3; 3]; LANES] = std::array::from_fn(|_| {
+                let centre = Vec3::new(r(), r(), r()) * 100.0;
+                std::array::from_fn(|_| centre + Vec3::new(r(), r(), r()) * scale)
+            });
+            let origin: [Vec3; LANES] = std::array::from_fn(|_| Vec3::new(r(), r(), r()) * 200.0);
+            let direction: [Vec3; LANES] = std::array::from_fn(|lane| {
+                let [a, b, c] = v[lane];
+                let target = a * r() + b * r() + c * r();
+                let d = (target - origin[lane]).normalize();
+                if lane == 7 { (b - a).normalize() } else { d }
+            });
+            let (point, barycentric) = hit_point_lanes(
+                Lanes3::from_fn(|l| v[l][0]),
+                Lanes3::from_fn(|l| v[l][1]),
+                Lanes3::from_fn(|l| v[l][2]),
+                Lanes3::from_fn(|l| origin[l]),
+                Lanes3::from_fn(|l| direction[l]),
+            );
+            for lane in 0..LANES {
+                let want = hit_point(v[lane], origin[lane], direction[lane]);
+                assert!(same3(point.position.lane(lane), want.position));
+                assert!(same3(point.error.lane(lane), want.error));
+                assert!(
+                    same3(barycentric.lane(lane), want.barycentric),
+                    "lane {lane}: {} vs {} ({:?})",
+                    barycentric.lane(lane),
+                    want.barycentric,
+                    v[lane]
+                );
+                assert!(same(point.extent.to_array()[lane], want.extent));
+            }
+        }
     }
 }

@@ -6,6 +6,7 @@
 use crate::sampling::sincos::sin_cos_turns;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
+use wide::f32x8;
 
 /// GGX normal distribution D(m) for roughness α (the microfacet normals' density per
 /// projected solid angle: ∫ D(m) cos θm dm = 1).
@@ -92,6 +93,18 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
     let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
     let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
     0.5 * (rs * rs + rp * rp)
+}
+
+/// [`fresnel_dielectric`] lane by lane, given its `sin2_t` (computed the
+/// same way by the caller, who needs it for the refraction too).
+#[inline(always)]
+pub fn fresnel_dielectric_lanes(cos_i: f32x8, eta: f32x8, sin2_t: f32x8) -> f32x8 {
+    let one = f32x8::ONE;
+    let cos_t = (one - sin2_t).sqrt();
+    let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let partial = f32x8::splat(0.5) * (rs * rs + rp * rp);
+    sin2_t.simd_ge(one).select(one, partial)
 }
 
 #[cfg(test)]

@@ -4,8 +4,10 @@
 //! domain and a chi-square test finds its samples distributed as that density says.
 
 use crate::sampling::sincos::{sin_cos_quarter, sin_cos_turns};
+use crate::simd::vec3x8::Lanes3;
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_4};
+use wide::f32x8;
 
 /// 1 / (2π): the density of the uniform hemisphere, per steradian.
 pub const UNIFORM_HEMISPHERE_PDF: f32 = 0.5 * FRAC_1_PI;
@@ -94,6 +96,27 @@ pub fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
 pub fn to_world(local: Vec3, n: Vec3) -> Vec3 {
     let (t, b) = orthonormal_basis(n);
     t * local.x + b * local.y + n * local.z
+}
+
+/// [`orthonormal_basis`] lane by lane: a tangent and a bitangent that make a
+/// right-handed frame with each lane's unit `normal` (Duff et al. 2017).
+#[inline(always)]
+pub fn orthonormal_basis_lanes(normal: Lanes3) -> (Lanes3, Lanes3) {
+    let one = f32x8::ONE;
+    let sign = one.copysign(normal.z);
+    let a = f32x8::splat(-1.0) / (sign + normal.z);
+    let b = normal.x * normal.y * a;
+    let tangent = Lanes3 {
+        x: one + sign * normal.x * normal.x * a,
+        y: sign * b,
+        z: -sign * normal.x,
+    };
+    let bitangent = Lanes3 {
+        x: b,
+        y: sign + normal.y * normal.y * a,
+        z: -normal.y,
+    };
+    (tangent, bitangent)
 }
 
 #[cfg(test)]

@@ -2,7 +2,6 @@
 //! once ([`crate::stage::shade::nee_lanes`]): every operation rounds as glam's does, in the same
 //! order, so a lane's result is bit-identical to the scalar code's.
 
-use crate::geometry::surface::EXTENT_ULPS;
 use glam::Vec3;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 use wide::f32x8;
@@ -199,47 +198,19 @@ pub fn load_lanes3<const N: usize>(columns: &[[f32; N]; 3], start: usize, live: 
     }
 }
 
-/// [`crate::sampling::warp::orthonormal_basis`] lane by lane: a tangent and a bitangent that make a
-/// right-handed frame with each lane's unit `normal` (Duff et al. 2017).
+/// glam's `Vec3::cross`, lane by lane (the same operations in the same order).
 #[inline(always)]
-pub fn orthonormal_basis(normal: Lanes3) -> (Lanes3, Lanes3) {
-    let one = f32x8::ONE;
-    let sign = one.copysign(normal.z);
-    let a = f32x8::splat(-1.0) / (sign + normal.z);
-    let b = normal.x * normal.y * a;
-    let tangent = Lanes3 {
-        x: one + sign * normal.x * normal.x * a,
-        y: sign * b,
-        z: -sign * normal.x,
-    };
-    let bitangent = Lanes3 {
-        x: b,
-        y: sign + normal.y * normal.y * a,
-        z: -normal.y,
-    };
-    (tangent, bitangent)
+pub fn cross(a: Lanes3, b: Lanes3) -> Lanes3 {
+    Lanes3 {
+        x: a.y * b.z - b.y * a.z,
+        y: a.z * b.x - b.z * a.x,
+        z: a.x * b.y - b.x * a.y,
+    }
 }
 
-/// A surface point's lanes: [`crate::geometry::surface::SurfacePoint`] without the barycentrics.
-pub struct PointLanes {
-    /// The interpolated positions.
-    pub position: Lanes3,
-    /// Per-coordinate bounds on their rounding errors.
-    pub error: Lanes3,
-    /// The triangles' extents.
-    pub extent: f32x8,
-}
-
-/// [`crate::geometry::surface::offset_origin`], lane by lane.
+/// `f32::clamp` lane by lane (a NaN stays NaN).
 #[inline(always)]
-pub fn offset_origin(point: &PointLanes, normal: Lanes3, towards: Lanes3) -> Lanes3 {
-    let n = Lanes3::select(towards.dot(normal).simd_lt(f32x8::ZERO), -normal, normal);
-    let magnitude = point
-        .position
-        .abs()
-        .max_element()
-        .max(point.error.max_element());
-    let scale = magnitude.min(point.extent);
-    let distance = normal.abs().dot(point.error) + f32x8::splat(EXTENT_ULPS * f32::EPSILON) * scale;
-    point.position + n.scale(distance)
+pub fn clamp(x: f32x8, min: f32x8, max: f32x8) -> f32x8 {
+    let x = x.simd_lt(min).select(min, x);
+    x.simd_gt(max).select(max, x)
 }

@@ -15,12 +15,12 @@
 //! stage's update of the path) operation for operation, so the paths, and the images, are
 //! bit-identical to the per-path loop's (`tests/pipelines.rs`).
 
+use crate::geometry::surface::{PointLanes, offset_origin_lanes};
 use crate::queue::PathQueue;
 use crate::queue::soa_batch;
 use crate::sampling::sincos::sin_cos_quarter_lanes;
-use crate::simd::vec3x8::{
-    Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin, orthonormal_basis,
-};
+use crate::sampling::warp::orthonormal_basis_lanes;
+use crate::simd::vec3x8::{Lanes3, load_lanes, load_lanes3};
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_4};
 use wide::f32x8;
@@ -143,7 +143,7 @@ impl BounceLanes {
 
         // The direction in world space.
         let normal = self.normal;
-        let (tangent, bitangent) = orthonormal_basis(normal);
+        let (tangent, bitangent) = orthonormal_basis_lanes(normal);
         let next = tangent.scale(dx) + bitangent.scale(dy) + normal.scale(wi_z);
 
         let point = PointLanes {
@@ -151,7 +151,7 @@ impl BounceLanes {
             error: self.error,
             extent: self.extent,
         };
-        let origin = offset_origin(&point, normal, next);
+        let origin = offset_origin_lanes(&point, normal, next);
         let throughput = self.throughput * reflectance;
         let pdf = pdf.to_array();
         let first = self.path[0] as usize;

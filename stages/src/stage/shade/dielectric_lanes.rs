@@ -13,12 +13,14 @@
 //! "The shade stage's lane kernels").
 
 use crate::estimator::Estimator;
+use crate::geometry::surface::{hit_point_lanes, offset_origin_lanes};
 use crate::material::bsdf::Bsdf;
+use crate::material::microfacet::fresnel_dielectric_lanes;
 use crate::policy::Depth;
 use crate::queue::{HitQueue, PathQueue};
 use crate::sampling::rng::{dim, uniform};
-use crate::simd::vec3x8::{Lanes3, offset_origin, orthonormal_basis};
-use crate::stage::shade::hit_lanes::hit_point;
+use crate::sampling::warp::orthonormal_basis_lanes;
+use crate::simd::vec3x8::Lanes3;
 use crate::stage::shade::lane_group::{LaneGroup, Listed, listed_groups};
 use crate::stage::shade::vertex::add_emission_seen;
 use crate::world::World;
@@ -70,7 +72,7 @@ fn shade_lanes<E: Estimator>(
     let direction = group.gather(&paths.direction);
     let origin = group.gather(&paths.origin);
     let direction = Lanes3::from_fn(|lane| direction[lane]);
-    let (point, _) = hit_point(
+    let (point, _) = hit_point_lanes(
         Lanes3::from_fn(|lane| vertices[lane][0]),
         Lanes3::from_fn(|lane| vertices[lane][1]),
         Lanes3::from_fn(|lane| vertices[lane][2]),
@@ -114,7 +116,7 @@ fn shade_lanes<E: Estimator>(
     }
 
     // The outgoing direction in the shading frame.
-    let (tangent, bitangent) = orthonormal_basis(normal);
+    let (tangent, bitangent) = orthonormal_basis_lanes(normal);
     let wo_world = -direction;
     let wo = Lanes3 {
         x: wo_world.dot(tangent),
@@ -138,7 +140,7 @@ fn shade_lanes<E: Estimator>(
     let eta = entering.select(ior, one / ior);
     let cos_o = wo.z.abs();
     let sin2_t = (one - cos_o * cos_o).max(zero) / (eta * eta);
-    let reflectance = fresnel_dielectric(cos_o, eta, sin2_t);
+    let reflectance = fresnel_dielectric_lanes(cos_o, eta, sin2_t);
     let reflects = u_lobe.simd_lt(reflectance);
     let cos_t = (one - sin2_t).max(zero).sqrt();
     let side = entering.select(one, -one);
@@ -161,7 +163,7 @@ fn shade_lanes<E: Estimator>(
     let carries = weight.max_element().simd_gt(zero).to_bitmask();
 
     let next = tangent.scale(wi.x) + bitangent.scale(wi.y) + normal.scale(wi.z);
-    let origin = offset_origin(&point, normal, next);
+    let origin = offset_origin_lanes(&point, normal, next);
     let throughput = group.gather(&paths.throughput);
     let throughput = Lanes3::from_fn(|lane| throughput[lane]) * weight;
     let eta_factor = (eta_out * eta_out).to_array();
@@ -177,18 +179,6 @@ fn shade_lanes<E: Estimator>(
         paths.origin[i] = origin.lane(lane);
         paths.direction[i] = next.lane(lane);
     }
-}
-
-/// [`crate::material::microfacet::fresnel_dielectric`] lane by lane, given its `sin2_t` (computed the
-/// same way by the caller, who needs it for the refraction too).
-#[inline(always)]
-fn fresnel_dielectric(cos_i: f32x8, eta: f32x8, sin2_t: f32x8) -> f32x8 {
-    let one = f32x8::ONE;
-    let cos_t = (one - sin2_t).sqrt();
-    let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    let partial = f32x8::splat(0.5) * (rs * rs + rp * rp);
-    sin2_t.simd_ge(one).select(one, partial)
 }
 
 #[cfg(test)]

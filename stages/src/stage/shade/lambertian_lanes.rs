@@ -27,6 +27,7 @@
 //! "The shade stage's lane kernels").
 
 use crate::estimator::Estimator;
+use crate::geometry::surface::hit_point_lanes;
 use crate::material::bsdf::Bsdf;
 use crate::policy::Depth;
 use crate::queue::NO_HIT;
@@ -34,7 +35,6 @@ use crate::queue::{HitQueue, PathQueue, ShadowQueue};
 use crate::sampling::rng::{dim, uniform, uniform2_lanes};
 use crate::simd::vec3x8::Lanes3;
 use crate::stage::shade::bounce_lanes::BounceLanes;
-use crate::stage::shade::hit_lanes::hit_point;
 use crate::stage::shade::lane_group::{Consecutive, LaneGroup, listed_groups};
 use crate::stage::shade::nee_lanes::NeeLanes;
 use crate::stage::shade::vertex::{ShadeCounts, add_emission_seen};
@@ -153,7 +153,7 @@ fn shade_lanes<E: Estimator>(
     let direction = group.gather(&paths.direction);
     let origin = group.gather(&paths.origin);
     let direction = Lanes3::from_fn(|lane| direction[lane]);
-    let (point, _) = hit_point(
+    let (point, _) = hit_point_lanes(
         Lanes3::from_fn(|lane| vertices[lane][0]),
         Lanes3::from_fn(|lane| vertices[lane][1]),
         Lanes3::from_fn(|lane| vertices[lane][2]),

@@ -19,11 +19,12 @@
 //! radiance slot, so the order in which the occlude stage adds their light is part of the
 //! image's bits.
 
-use crate::geometry::surface::SHADOW_EPSILON;
+use crate::geometry::surface::{
+    PointLanes, SHADOW_EPSILON, offset_origin_lanes, point_from_barycentric_lanes,
+};
 use crate::light::lights::{LightPatch, Lights};
 use crate::queue::{ShadowItem, ShadowQueue, soa_batch};
-use crate::simd::vec3x8::{Lanes3, PointLanes, load_lanes, load_lanes3, offset_origin};
-use crate::stage::shade::hit_lanes::point_from_barycentric;
+use crate::simd::vec3x8::{Lanes3, load_lanes, load_lanes3};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 use wide::f32x8;
@@ -183,7 +184,7 @@ impl NeeLanes {
         let su = u.sqrt();
         let b1 = parallelogram.select(u, v * su);
         let b2 = parallelogram.select(v, f32x8::ONE - su);
-        let (mut light_point, _) = point_from_barycentric(v0, v1, v2, b1, b2);
+        let (mut light_point, _) = point_from_barycentric_lanes(v0, v1, v2, b1, b2);
         light_point.error = light_point.error + light_lanes(|t| t.mismatch);
         let light_position = light_point.position;
         let pdf_area = (f32x8::splat(0.2126) * emission.x
@@ -239,8 +240,8 @@ impl NeeLanes {
             error: self.error,
             extent: self.extent,
         };
-        let origin = offset_origin(&shading_point, geometric, direction);
-        let target = offset_origin(&light_point, light_normal, -direction);
+        let origin = offset_origin_lanes(&shading_point, geometric, direction);
+        let target = offset_origin_lanes(&light_point, light_normal, -direction);
         let span = target - origin;
         let length = span.dot(span).sqrt();
         let shadow_direction = span / length;
