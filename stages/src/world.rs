@@ -131,31 +131,8 @@ pub struct World {
 impl World {
     /// Builds the BVH and the per-triangle tables.
     pub fn build(scene: &SceneInput, camera: Camera, kind: BvhKind) -> Result<Self, WorldError> {
-        if scene.triangles.is_empty() {
-            return Err(WorldError::Empty);
-        }
-        for (i, t) in scene.triangles.iter().enumerate() {
-            if t.material as usize >= scene.materials.len() {
-                return Err(WorldError::BadMaterial(
-                    i,
-                    t.material,
-                    scene.materials.len(),
-                ));
-            }
-        }
-        let lights = Lights::new(
-            scene
-                .triangles
-                .iter()
-                .filter(|t| scene.materials[t.material as usize].is_emissive())
-                .filter(|t| triangle_area(t.positions) > 0.0)
-                .map(|t| LightTriangle {
-                    vertices: t.positions,
-                    normal: geometric_normal(t.positions),
-                    emission: scene.materials[t.material as usize].emission,
-                })
-                .collect(),
-        );
+        check(scene)?;
+        let lights = emitters(scene);
         if lights.is_empty() && scene.environment.is_none() {
             return Err(WorldError::NoEmitters);
         }
@@ -166,7 +143,6 @@ impl World {
             (Some(_), true) => 1.0,
             (Some(_), false) => 0.5,
         };
-
         let tris: Vec<Triangle> = scene
             .triangles
             .iter()
@@ -179,40 +155,23 @@ impl World {
         let (tracer, order, build_time) =
             Tracer::build(&tris, &camera, scene.environment.is_some(), kind);
 
-        let in_order = |i: &u32| &scene.triangles[*i as usize];
-        let surfaces = order
-            .iter()
-            .map(in_order)
-            .map(|t| {
-                let material = &scene.materials[t.material as usize];
-                let emitter_pdf = if material.is_emissive() && triangle_area(t.positions) > 0.0 {
-                    lights.area_pdf(material.emission) * (1.0 - environment_selection)
-                } else {
-                    0.0
-                };
-                Surface {
-                    normal: geometric_normal(t.positions),
-                    material: t.material,
-                    emitter_pdf,
-                }
-            })
+        // Every per-triangle table follows the tracer's order, so a hit's index reads them.
+        let in_order = || order.iter().map(|&i| &scene.triangles[i as usize]);
+        let surfaces = in_order()
+            .map(|t| surface(scene, t, &lights, environment_selection))
             .collect();
         let shading_normals = scene
             .triangles
             .iter()
             .any(|t| t.normals.is_some())
             .then(|| {
-                order
-                    .iter()
-                    .map(in_order)
+                in_order()
                     .map(|t| t.normals.unwrap_or([geometric_normal(t.positions); 3]))
                     .collect()
             });
         let textured = scene.materials.iter().any(|m| m.texture.is_some());
         let texcoords = textured.then(|| {
-            order
-                .iter()
-                .map(in_order)
+            in_order()
                 .map(|t| t.uvs.unwrap_or([Vec2::ZERO; 3]))
                 .collect()
         });
@@ -261,7 +220,116 @@ impl World {
     }
 }
 
+/// Refuses a scene without triangles, with a triangle whose material does not exist, or
+/// with a material whose texture does not: shading would index past their tables.
+fn check(scene: &SceneInput) -> Result<(), WorldError> {
+    if scene.triangles.is_empty() {
+        return Err(WorldError::Empty);
+    }
+    for (i, t) in scene.triangles.iter().enumerate() {
+        if t.material as usize >= scene.materials.len() {
+            return Err(WorldError::BadMaterial(
+                i,
+                t.material,
+                scene.materials.len(),
+            ));
+        }
+    }
+    for (i, m) in scene.materials.iter().enumerate() {
+        if let Some(texture) = m.texture.filter(|&t| t as usize >= scene.textures.len()) {
+            return Err(WorldError::BadTexture(
+                i as u32,
+                texture,
+                scene.textures.len(),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The scene's emitting triangles (of positive area), for next-event estimation.
+fn emitters(scene: &SceneInput) -> Lights {
+    Lights::new(
+        scene
+            .triangles
+            .iter()
+            .filter(|t| scene.materials[t.material as usize].is_emissive())
+            .filter(|t| triangle_area(t.positions) > 0.0)
+            .map(|t| LightTriangle {
+                vertices: t.positions,
+                normal: geometric_normal(t.positions),
+                emission: scene.materials[t.material as usize].emission,
+            })
+            .collect(),
+    )
+}
+
+/// The shading record of triangle `t`: its normal, its material, and the density with
+/// which NEE samples a point on it if it emits (the triangles' share of light samples is
+/// 1 − `environment_selection`).
+fn surface(
+    scene: &SceneInput,
+    t: &InputTriangle,
+    lights: &Lights,
+    environment_selection: f32,
+) -> Surface {
+    let material = &scene.materials[t.material as usize];
+    let emitter_pdf = if material.is_emissive() && triangle_area(t.positions) > 0.0 {
+        lights.area_pdf(material.emission) * (1.0 - environment_selection)
+    } else {
+        0.0
+    };
+    Surface {
+        normal: geometric_normal(t.positions),
+        material: t.material,
+        emitter_pdf,
+    }
+}
+
 /// Unit normal of the counter-clockwise side of triangle `v`.
 pub fn geometric_normal(v: [Vec3; 3]) -> Vec3 {
     (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A one-triangle scene whose only material emits, named by `material`.
+    fn scene(material: u32, texture: Option<u32>) -> SceneInput {
+        SceneInput {
+            triangles: vec![InputTriangle {
+                positions: [Vec3::ZERO, Vec3::X, Vec3::Y],
+                normals: None,
+                uvs: None,
+                material,
+            }],
+            materials: vec![Material {
+                texture,
+                ..Material::diffuse(Vec3::splat(0.5), Vec3::ONE)
+            }],
+            ..SceneInput::default()
+        }
+    }
+
+    fn build(scene: &SceneInput) -> Result<World, WorldError> {
+        let camera = Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, 60.0, 4, 4).expect("camera");
+        World::build(scene, camera, BvhKind::Bvh8)
+    }
+
+    /// Indices past the material and texture tables are refused before anything could
+    /// read past them; the valid scene builds.
+    #[test]
+    fn dangling_material_and_texture_indices_are_refused() {
+        assert!(build(&scene(0, None)).is_ok());
+        assert_eq!(
+            build(&scene(1, None)).err(),
+            Some(WorldError::BadMaterial(0, 1, 1))
+        );
+        assert_eq!(
+            build(&scene(0, Some(2))).err(),
+            Some(WorldError::BadTexture(0, 2, 0))
+        );
+        assert_eq!(build(&SceneInput::default()).err(), Some(WorldError::Empty));
+    }
 }
