@@ -132,6 +132,8 @@ pub trait Column: Copy {
     fn zeros<const N: usize>() -> Self::Of<N>;
     /// Writes `value` at index `i`.
     fn store<const N: usize>(column: &mut Self::Of<N>, i: usize, value: Self);
+    /// Reads the value at index `i`.
+    fn load<const N: usize>(column: &Self::Of<N>, i: usize) -> Self;
 }
 
 impl Column for f32 {
@@ -142,6 +144,10 @@ impl Column for f32 {
     #[inline(always)]
     fn store<const N: usize>(column: &mut [f32; N], i: usize, value: f32) {
         column[i] = value;
+    }
+    #[inline(always)]
+    fn load<const N: usize>(column: &[f32; N], i: usize) -> f32 {
+        column[i]
     }
 }
 
@@ -154,6 +160,10 @@ impl Column for u32 {
     fn store<const N: usize>(column: &mut [u32; N], i: usize, value: u32) {
         column[i] = value;
     }
+    #[inline(always)]
+    fn load<const N: usize>(column: &[u32; N], i: usize) -> u32 {
+        column[i]
+    }
 }
 
 impl Column for Vec2 {
@@ -165,6 +175,10 @@ impl Column for Vec2 {
     fn store<const N: usize>(column: &mut [[f32; N]; 2], i: usize, value: Vec2) {
         column[0][i] = value.x;
         column[1][i] = value.y;
+    }
+    #[inline(always)]
+    fn load<const N: usize>(column: &[[f32; N]; 2], i: usize) -> Vec2 {
+        Vec2::new(column[0][i], column[1][i])
     }
 }
 
@@ -179,6 +193,10 @@ impl Column for Vec3 {
             column[axis][i] = value[axis];
         }
     }
+    #[inline(always)]
+    fn load<const N: usize>(column: &[[f32; N]; 3], i: usize) -> Vec3 {
+        Vec3::new(column[0][i], column[1][i], column[2][i])
+    }
 }
 
 /// Declares a fixed-capacity SoA lane batch and the item type pushed into it: the shade
@@ -192,16 +210,28 @@ macro_rules! soa_batch {
             $( $(#[$field_meta:meta])* pub $field:ident : $ty:ty ),* $(,)?
         }
     ) => {
-        $(#[$batch_meta])*
-        pub struct $batch {
-            len: usize,
-            $( $field: <$ty as $crate::queue::Column>::Of<{ $capacity }>, )*
-        }
-
         #[doc = concat!("One element of a [`", stringify!($batch), "`], for pushing.")]
         #[derive(Clone, Copy, Debug)]
         pub struct $item {
             $( $(#[$field_meta])* pub $field: $ty, )*
+        }
+
+        $crate::queue::soa_batch! {
+            $(#[$batch_meta])*
+            pub struct $batch of $item [$capacity] { $( pub $field: $ty ),* }
+        }
+    };
+    // The columns of an item type declared elsewhere (whose fields these must name).
+    (
+        $(#[$batch_meta:meta])*
+        pub struct $batch:ident of $item:ident [$capacity:expr] {
+            $( $(#[$field_meta:meta])* pub $field:ident : $ty:ty ),* $(,)?
+        }
+    ) => {
+        $(#[$batch_meta])*
+        pub struct $batch {
+            len: usize,
+            $( $field: <$ty as $crate::queue::Column>::Of<{ $capacity }>, )*
         }
 
         impl Default for $batch {
@@ -231,12 +261,25 @@ macro_rules! soa_batch {
                 self.len == 0
             }
 
+            /// Drops every item.
+            #[inline(always)]
+            pub fn clear(&mut self) {
+                self.len = 0;
+            }
+
             /// Adds an item (the batch must not be full).
             #[inline(always)]
             pub fn push(&mut self, item: $item) {
                 let i = self.len;
                 $( <$ty as $crate::queue::Column>::store(&mut self.$field, i, item.$field); )*
                 self.len = i + 1;
+            }
+
+            /// The item at index `i` (which must have been pushed since the last clear).
+            #[inline(always)]
+            pub fn get(&self, i: usize) -> $item {
+                debug_assert!(i < self.len);
+                $item { $( $field: <$ty as $crate::queue::Column>::load(&self.$field, i), )* }
             }
         }
     };

@@ -9,8 +9,8 @@
 //! (`tests/pipelines.rs`, and the tests below).
 
 use crate::geometry::surface::{SurfacePoint, hit_point_lanes};
-use crate::queue::NO_HIT;
 use crate::queue::{HitQueue, PathQueue};
+use crate::queue::{NO_HIT, soa_batch};
 use crate::simd::vec3x8::Lanes3;
 use crate::world::World;
 use glam::Vec3;
@@ -21,31 +21,27 @@ pub const CHUNK: usize = 64;
 
 const LANES: usize = 8;
 
-/// The hit points of a chunk of the path queue, computed ahead of shading.
-pub struct HitPoints {
-    start: usize,
-    points: [SurfacePoint; CHUNK],
+soa_batch! {
+    /// A chunk's hit points, one column per field.
+    pub struct ChunkPoints of SurfacePoint [CHUNK] {
+        pub position: Vec3,
+        pub error: Vec3,
+        pub barycentric: Vec3,
+        pub extent: f32,
+    }
 }
 
-impl Default for HitPoints {
-    fn default() -> Self {
-        Self::new()
-    }
+/// The hit points of a chunk of the path queue, computed ahead of shading.
+#[derive(Default)]
+pub struct HitPoints {
+    start: usize,
+    points: ChunkPoints,
 }
 
 impl HitPoints {
     /// Room for a chunk's points.
     pub fn new() -> Self {
-        let origin = SurfacePoint {
-            position: Vec3::ZERO,
-            error: Vec3::ZERO,
-            barycentric: Vec3::ZERO,
-            extent: 0.0,
-        };
-        Self {
-            start: 0,
-            points: [origin; CHUNK],
-        }
+        Self::default()
     }
 
     /// Computes the hit points of paths `start .. start + len` (`len` ≤ [`CHUNK`]) of
@@ -60,6 +56,7 @@ impl HitPoints {
     ) {
         debug_assert!(len <= CHUNK);
         self.start = start;
+        self.points.clear();
         for group in (0..len).step_by(LANES) {
             let live = (len - group).min(LANES);
             // Lanes past the chunk's end repeat its last path; a miss has no triangle, so
@@ -81,13 +78,13 @@ impl HitPoints {
                 Lanes3::from_fn(|lane| paths.direction[path(lane)]),
             );
             let extent = point.extent.to_array();
-            for (lane, slot) in self.points[group..group + live].iter_mut().enumerate() {
-                *slot = SurfacePoint {
+            for (lane, &extent) in extent.iter().enumerate().take(live) {
+                self.points.push(SurfacePoint {
                     position: point.position.lane(lane),
                     error: point.error.lane(lane),
                     barycentric: barycentric.lane(lane),
-                    extent: extent[lane],
-                };
+                    extent,
+                });
             }
         }
     }
@@ -95,6 +92,6 @@ impl HitPoints {
     /// The hit point of path `i` of the queue (which must lie in the chunk computed last).
     #[inline(always)]
     pub fn get(&self, i: usize) -> SurfacePoint {
-        self.points[i - self.start]
+        self.points.get(i - self.start)
     }
 }
