@@ -1,6 +1,7 @@
 //! Linear RGB images: the EXR the renderer writes and `compare` reads, and the sRGB PNG
 //! preview.
 
+use crate::sys::atomic_file::write_atomically_by;
 use anyhow::{Context, Result, bail};
 use std::io::BufWriter;
 use std::path::Path;
@@ -194,23 +195,21 @@ pub fn encode_srgb(linear: f32) -> u8 {
     (encoded * 255.0 + 0.5) as u8
 }
 
-/// Writes `bytes` (8-bit sRGB, RGB, row by row from the top) as a PNG.
+/// Writes `bytes` (8-bit sRGB, RGB, row by row from the top) as a PNG, atomically
+/// ([`write_atomically_by`]): a kill or a full disk leaves the old file or none, never a
+/// truncated one, and a failed write is an error.
 pub fn write_srgb8_png(path: &Path, width: u32, height: u32, bytes: &[u8]) -> Result<()> {
-    let file =
-        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-    let mut writer = encoder
-        .write_header()
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    writer
-        .write_image_data(bytes)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    writer
-        .finish()
-        .with_context(|| format!("cannot write {}", path.display()))
+    write_atomically_by(path, |file| {
+        let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(bytes)?;
+        // Finishing flushes the buffer into the file, so its errors are the write's.
+        writer.finish()?;
+        Ok(())
+    })
 }
 
 #[cfg(test)]

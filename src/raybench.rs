@@ -9,10 +9,10 @@
 //! trace them in batches of the render's batch size, one batch per worker at a time.
 
 use crate::pipeline::DEFAULT_BATCH_PATHS;
+use crate::sys::atomic_file::write_atomically;
 use anyhow::{Context, Result, bail};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
-use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 use wavepath_stages::queue::NO_HIT;
@@ -251,7 +251,5 @@ pub fn write_rays(dir: &Path, world: &World, sets: &[RaySet]) -> Result<()> {
 
 fn write_f32s(path: &Path, values: &[f32]) -> Result<()> {
     let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-    std::fs::File::create(path)
-        .and_then(|mut f| f.write_all(&bytes))
-        .with_context(|| format!("cannot write {}", path.display()))
+    write_atomically(path, &bytes)
 }

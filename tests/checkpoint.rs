@@ -231,6 +231,48 @@ fn sigterm_stops_cleanly_with_an_image_and_a_checkpoint_that_resumes() {
     assert_eq!(child.wait().expect("ends").code(), Some(75));
 }
 
+/// Signals as supervisors send them: GNU `timeout` sends SIGTERM to the process and then
+/// to its group, a user presses Ctrl-C and then asks the scheduler to cancel. However many
+/// stop requests arrive, the render writes its image and its checkpoint, and the two agree.
+#[test]
+fn repeated_stop_signals_still_leave_the_image_and_the_checkpoint() {
+    for (name, signals) in [("TERM twice", "TERM TERM"), ("INT then TERM", "INT TERM")] {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (out, ck) = (dir.path().join("out.exr"), dir.path().join("ck.exr"));
+        let args = checkpointed_args(&out, ck.to_str().expect("utf-8"), SPP);
+        let mut child = spawn(&args, dir.path());
+        wait_for(&ck, &mut child);
+        let kills: Vec<String> = signals
+            .split(' ')
+            .map(|signal| format!("kill -{signal} {}", child.id()))
+            .collect();
+        let status = Command::new("sh")
+            .arg("-c")
+            .arg(kills.join("; "))
+            .status()
+            .expect("sh runs");
+        assert!(status.success());
+        let stopped = child.wait_with_output().expect("ends");
+        let stderr = String::from_utf8_lossy(&stopped.stderr);
+        assert!(
+            stopped.status.success(),
+            "{name}: exit {}: {stderr}",
+            stopped.status
+        );
+        assert!(stderr.contains("stopped by a signal"), "{name}: {stderr}");
+        let image = FilmState::read(&out).expect("the image of what was rendered");
+        let checkpoint = FilmState::read(&ck).expect("the checkpoint");
+        assert!(
+            held_end(&checkpoint) < 8192,
+            "{name}: the render was not stopped"
+        );
+        assert_eq!(
+            image, checkpoint,
+            "{name}: the image holds what the checkpoint holds"
+        );
+    }
+}
+
 fn sigterm(child: &Child) {
     // The shell's builtin `kill`, so that no procps binary is needed.
     let status = Command::new("sh")

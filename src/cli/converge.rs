@@ -2,13 +2,13 @@
 //! sampler, as CSV rows and optionally a plot.
 
 use super::common::{fits_reference, named, parse_threads, prepare_showing_progress};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use std::path::PathBuf;
 use wavepath::converge::{Budget, CSV_HEADER, converge};
 use wavepath::image::Image;
 use wavepath::pipeline::{DEFAULT_BRANCHING, RenderSettings};
 use wavepath::prepare::Overrides;
-use wavepath::sys::atomic_file::check_writable;
+use wavepath::sys::atomic_file::{check_writable, write_atomically};
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::sampling::rng::SamplerKind;
 
@@ -142,7 +142,7 @@ pub fn converge_command(args: ConvergeArgs) -> Result<()> {
             .chain(rows.iter().map(|r| r.csv()))
             .map(|line| line + "\n")
             .collect();
-        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        write_atomically(path, text.as_bytes())?;
     }
     if let Some(path) = &args.plot {
         wavepath::plot::plot_convergence(&rows, path)?;

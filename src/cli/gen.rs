@@ -1,6 +1,6 @@
 //! `wavepath gen`: procedural meshes written as OBJ files.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Subcommand;
 use std::path::{Path, PathBuf};
 
@@ -118,12 +118,12 @@ fn write_mesh(
     options: &wavepath::procedural::ObjOptions,
     path: &Path,
 ) -> Result<()> {
-    let file =
-        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut out = std::io::BufWriter::new(file);
-    wavepath::procedural::write_obj(triangles, options, &mut out)
-        .and_then(|()| std::io::Write::flush(&mut out))
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    wavepath::sys::atomic_file::write_atomically_by(path, |file| {
+        let mut out = std::io::BufWriter::new(file);
+        wavepath::procedural::write_obj(triangles, options, &mut out)?;
+        std::io::Write::flush(&mut out)?;
+        Ok(())
+    })?;
     eprintln!("wrote {} triangles to {}", triangles.len(), path.display());
     Ok(())
 }

@@ -355,7 +355,7 @@ fn write_profile(args: &RenderArgs, job: &Job, run: &CheckpointedRender) -> Resu
             &left_out,
         );
         let text = serde_json::to_string_pretty(&stats).context("stats JSON")?;
-        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        wavepath::sys::atomic_file::write_atomically(path, text.as_bytes())?;
     }
     Ok(())
 }
@@ -518,16 +518,16 @@ fn report(args: &RenderArgs, job: &Job, run: &CheckpointedRender, written: &Writ
 }
 
 /// A flag that SIGINT or SIGTERM raises, so that the render stops after its current pass and
-/// writes what it has; a second signal ends the process at once. SIGXFSZ (a file-size
-/// limit reached) is caught too, so that a write over the limit fails with an error the
-/// render reports instead of killing it.
+/// writes what it has. Every further SIGINT or SIGTERM only raises it again: supervisors
+/// such as GNU `timeout` send SIGTERM to the process and then to its group, and a second
+/// signal that ended the process at once lost everything since the last checkpoint. To end
+/// a render at once there is SIGKILL, which leaves the last checkpoint whole. SIGXFSZ (a
+/// file-size limit reached) is caught too, so that a write over the limit fails with an
+/// error the render reports instead of killing it.
 fn stop_on_signals() -> Result<Arc<AtomicBool>> {
     use signal_hook::consts::{SIGINT, SIGTERM, SIGXFSZ};
     let stop = Arc::new(AtomicBool::new(false));
-    for (signal, status) in [(SIGINT, 130), (SIGTERM, 143)] {
-        // Registered first, so it sees the flag still false at the first signal.
-        signal_hook::flag::register_conditional_shutdown(signal, status, Arc::clone(&stop))
-            .context("cannot install the signal handlers")?;
+    for signal in [SIGINT, SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .context("cannot install the signal handlers")?;
     }
