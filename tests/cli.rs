@@ -251,3 +251,66 @@ fn sample_range_renders_those_sample_indices() {
         );
     }
 }
+
+/// No output replaces a file the command reads, and the refusal comes before any work: the
+/// render's `--out` over its `--reference`, the PNG beside `--out` over the scene's
+/// texture, `--checkpoint` over the scene file, a merge's `--out` over one of its parts.
+/// Each is an error naming the flag, and the input keeps its bytes.
+#[test]
+fn outputs_that_would_overwrite_an_input_are_refused_and_the_input_kept() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    assert!(
+        render_cornell(d, "1", ("8", "8"), &["--out", "ref.exr"])
+            .status
+            .success()
+    );
+    let reference = std::fs::read(d.join("ref.exr")).expect("reads");
+    let refused = |o: std::process::Output, flag: &str, file: &std::path::Path, before: &[u8]| {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(flag) && !err.contains("panicked"),
+            "{flag}: {err}"
+        );
+        assert_eq!(
+            std::fs::read(file).expect("reads"),
+            before,
+            "{flag}: input kept"
+        );
+    };
+    let o = render_cornell(
+        d,
+        "1",
+        ("8", "8"),
+        &["--out", "ref.exr", "--reference", "ref.exr"],
+    );
+    refused(o, "--out", &d.join("ref.exr"), &reference);
+    let o = wavepath(&["merge", "ref.exr", "--out", "ref.exr"], d);
+    refused(o, "--out", &d.join("ref.exr"), &reference);
+
+    common::textured_floor(d, [0.5, 0.5, 0.5], [200, 100, 50]);
+    let texture = std::fs::read(d.join("tex.png")).expect("reads");
+    let scene_file = std::fs::read(d.join("scene.toml")).expect("reads");
+    let o = wavepath(
+        &["render", "scene.toml", "--spp", "1", "--out", "tex.exr"],
+        d,
+    );
+    refused(o, "PNG beside --out", &d.join("tex.png"), &texture);
+    let o = wavepath(
+        &[
+            "render",
+            "scene.toml",
+            "--spp",
+            "1",
+            "--checkpoint",
+            "scene.toml",
+        ],
+        d,
+    );
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!o.status.success() && !err.contains("panicked"), "{err}");
+    assert_eq!(
+        std::fs::read(d.join("scene.toml")).expect("reads"),
+        scene_file
+    );
+}

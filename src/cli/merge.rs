@@ -25,6 +25,12 @@ pub struct MergeArgs {
 /// holds.
 pub fn merge_command(args: MergeArgs) -> Result<()> {
     exr_path(&args.out, "--out")?;
+    let png = args.out.with_extension("png");
+    let parts: Vec<&std::path::Path> = args.parts.iter().map(PathBuf::as_path).collect();
+    wavepath::sys::inputs_and_outputs::refuse_outputs_over_inputs(
+        &[(&args.out, "--out"), (&png, "the PNG beside --out")],
+        &parts,
+    )?;
     check_writable(&args.out)?;
     let parts: Vec<(PathBuf, FilmState)> = args
         .parts
@@ -33,7 +39,6 @@ pub fn merge_command(args: MergeArgs) -> Result<()> {
         .collect::<Result<_>>()?;
     let merged = wavepath::merge::merge(&parts, args.allow_gaps)?;
     merged.write(&args.out)?;
-    let png = args.out.with_extension("png");
     merged.mean().write_png(&png)?;
     eprintln!(
         "merged {} parts ({}) -> {}, {}: sample indices {}, {} spp",

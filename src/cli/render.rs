@@ -19,6 +19,7 @@ use wavepath::pipeline::PipelineKind;
 use wavepath::prepare::{Overrides, Prepared};
 use wavepath::scene::hash::Hashing;
 use wavepath::sys::atomic_file::check_writable;
+use wavepath::sys::inputs_and_outputs::refuse_outputs_over_inputs;
 use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::estimator::EstimatorKind;
 use wavepath_stages::sampling::rng::SamplerKind;
@@ -238,6 +239,20 @@ fn prepare_job(args: &RenderArgs, overrides: &Overrides) -> Result<Job> {
     if args.checkpoint.as_deref() == Some(out.as_path()) {
         bail!("--checkpoint and --out must be different files");
     }
+    let png = out.with_extension("png");
+    let mut outputs: Vec<(&std::path::Path, &str)> =
+        vec![(&out, "--out"), (&png, "the PNG beside --out")];
+    outputs.extend(args.checkpoint.as_deref().map(|p| (p, "--checkpoint")));
+    outputs.extend(args.stats.as_deref().map(|p| (p, "--stats")));
+    let mut inputs: Vec<&std::path::Path> = prepared
+        .scene
+        .sources
+        .paths()
+        .iter()
+        .map(PathBuf::as_path)
+        .collect();
+    inputs.extend(args.reference.as_deref());
+    refuse_outputs_over_inputs(&outputs, &inputs)?;
     let reference = args.reference.as_deref().map(Image::read_exr).transpose()?;
     if let Some(reference) = &reference {
         fits_reference(reference, &prepared.world.camera)?;
