@@ -154,15 +154,28 @@ fn resumable_end(
     target: std::ops::Range<u32>,
 ) -> Result<u32> {
     identity.check_same(&state.identity, &format!("checkpoint {}", path.display()))?;
+    let checkpoint = path.display();
     match state.ranges.as_slice() {
         [held] if held.start == target.start && held.end <= target.end => Ok(held.end),
-        _ => bail!(
-            "checkpoint {} holds sample indices {} but this render is {}..{}: it can only \
-             continue a render that starts where the checkpoint starts",
-            path.display(),
-            format_ranges(&state.ranges),
+        [held] if held.start != target.start => bail!(
+            "checkpoint {checkpoint} starts at sample index {} but this render at {}: a \
+             checkpoint continues only the render that starts where it starts",
+            held.start,
+            target.start
+        ),
+        [held] => bail!(
+            "checkpoint {checkpoint} already holds sample indices {}..{}, more than this \
+             render's {}..{}: ask for at least {} spp, or take the checkpoint as the image",
+            held.start,
+            held.end,
             target.start,
-            target.end
+            target.end,
+            held.end - held.start
+        ),
+        _ => bail!(
+            "checkpoint {checkpoint} holds several sample ranges ({}), as a merge does: only \
+             a render's own checkpoint can be continued",
+            format_ranges(&state.ranges)
         ),
     }
 }

@@ -306,8 +306,15 @@ fn resume_refuses_checkpoints_of_other_scenes_settings_or_ranges_and_keeps_them(
     refused(&["--spp", "64", "--estimator", "cosine"], "estimator");
     refused(&["--spp", "64", "--sampler", "sobol"], "sampler");
     refused(&["--spp", "64", "--no-camera-bins"], "camera_bins");
-    refused(&["--spp", "16"], "holds sample indices 0..32");
-    refused(&["--sample-range", "8..64"], "holds sample indices 0..32");
+    // Each with its real cause: more samples than asked for, another start.
+    refused(
+        &["--spp", "16"],
+        "holds sample indices 0..32, more than this render's 0..16",
+    );
+    refused(
+        &["--sample-range", "8..64"],
+        "starts at sample index 0 but this render at 8",
+    );
     let mut narrower = render_args(&out, &["--spp", "64", "--checkpoint", ck_arg, "--resume"]);
     narrower[3] = "8".to_string();
     let o = run(&narrower, dir.path());

@@ -314,3 +314,26 @@ fn outputs_that_would_overwrite_an_input_are_refused_and_the_input_kept() {
         scene_file
     );
 }
+
+/// A folder where an output file should go is found before the render, not after it.
+#[test]
+fn a_folder_at_an_output_path_is_refused_before_rendering() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::create_dir(dir.path().join("out.exr")).expect("mkdir");
+    std::fs::create_dir(dir.path().join("stats.json")).expect("mkdir");
+    for extra in [
+        &["--out", "out.exr"][..],
+        &["--out", "image.exr", "--stats", "stats.json"][..],
+    ] {
+        let o = render_cornell(dir.path(), "1", ("8", "8"), extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("is a folder") && !err.contains("panicked"),
+            "{extra:?}: {err}"
+        );
+        assert!(
+            o.stdout.is_empty(),
+            "{extra:?}: refused before the render's summary"
+        );
+    }
+}

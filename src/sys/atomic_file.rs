@@ -63,8 +63,12 @@ pub fn write_atomically_by(path: &Path, write: impl FnOnce(&mut File) -> Result<
 
 /// Checks before a long computation that its output `path` can be written later: creates
 /// and removes a file in its folder (the temporary file [`write_atomically_by`] would use).
-/// A missing or read-only folder then costs nothing instead of the whole render.
+/// A missing or read-only folder, or a folder where the file should be, then costs nothing
+/// instead of the whole render.
 pub fn check_writable(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        anyhow::bail!("cannot write {}: it is a folder", path.display());
+    }
     let temporary = temporary_path(path);
     File::create(&temporary).with_context(|| {
         format!(
