@@ -26,6 +26,8 @@ pub struct CheckpointPlan {
     pub every: Duration,
     /// Continue from `path` if it exists.
     pub resume: bool,
+    /// Replace an existing checkpoint at `path` instead of refusing to (without `resume`).
+    pub restart: bool,
 }
 
 /// What a checkpointed render did.
@@ -75,6 +77,13 @@ pub fn render_checkpointed(
     // The checkpoint is read before the film is made, so that the file's decoded channels
     // are gone by then: at 1920×1080 the channels, the state and the film are 300 MB each.
     let mut checkpoint = None;
+    if let Some(path) = plan
+        .path
+        .as_deref()
+        .filter(|_| !plan.resume && !plan.restart)
+    {
+        refuse_to_replace(path, identity, target_start..target_end)?;
+    }
     if let Some(path) = plan.path.as_deref().filter(|_| plan.resume) {
         if path.exists() {
             let state = FilmState::read(path)?;
@@ -176,6 +185,36 @@ fn resumable_end(
             "checkpoint {checkpoint} holds several sample ranges ({}), as a merge does: only \
              a render's own checkpoint can be continued",
             format_ranges(&state.ranges)
+        ),
+    }
+}
+
+/// Refuses to start a render whose first checkpoint would replace the existing one at
+/// `path` (a render re-run without `--resume` would lose it after one interval), saying
+/// whether it could be continued.
+fn refuse_to_replace(
+    path: &Path,
+    identity: &FilmIdentity,
+    target: std::ops::Range<u32>,
+) -> Result<()> {
+    if !path.exists() {
+        return Ok(());
+    }
+    let start = target.start;
+    let continuable = FilmState::read(path)
+        .ok()
+        .and_then(|state| resumable_end(&state, identity, path, target).ok());
+    match continuable {
+        Some(end) => bail!(
+            "checkpoint {} already holds sample indices {}..{end} of this render: add \
+             --resume to continue it, or --restart to start over and replace it",
+            path.display(),
+            start
+        ),
+        None => bail!(
+            "{} exists and is not a checkpoint this render can continue: choose another \
+             --checkpoint, or --restart to replace it",
+            path.display()
         ),
     }
 }

@@ -283,6 +283,54 @@ fn sigterm(child: &Child) {
     assert!(status.success());
 }
 
+/// Re-running a checkpointed render without `--resume` would replace its checkpoint after
+/// one interval: it is refused, saying how to continue, and the checkpoint keeps its bytes;
+/// `--restart` starts over on purpose.
+#[test]
+fn a_checkpoint_is_not_replaced_unless_asked() {
+    let (dir, ck, out, good) = finished_checkpoint(32);
+    let ck_arg = ck.to_str().expect("utf-8");
+    for spp in ["32", "64"] {
+        let o = run(
+            &render_args(&out, &["--spp", spp, "--checkpoint", ck_arg]),
+            dir.path(),
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("--resume") && err.contains("--restart"),
+            "{spp} spp: {err}"
+        );
+        assert_eq!(std::fs::read(&ck).expect("reads"), good, "{spp} spp: kept");
+    }
+    let other = run(
+        &render_args(
+            &out,
+            &["--spp", "32", "--seed", "3", "--checkpoint", ck_arg],
+        ),
+        dir.path(),
+    );
+    let err = String::from_utf8_lossy(&other.stderr);
+    assert!(
+        !other.status.success() && err.contains("not a checkpoint this render can continue"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(&ck).expect("reads"),
+        good,
+        "another render's: kept"
+    );
+    let restarted = run(
+        &render_args(&out, &["--spp", "16", "--checkpoint", ck_arg, "--restart"]),
+        dir.path(),
+    );
+    assert_ok(&restarted, "--restart");
+    assert_eq!(
+        held_end(&FilmState::read(&ck).expect("reads")),
+        16,
+        "replaced on purpose"
+    );
+}
+
 #[test]
 fn resume_refuses_checkpoints_of_other_scenes_settings_or_ranges_and_keeps_them() {
     let (dir, ck, out, good) = finished_checkpoint(32);

@@ -147,6 +147,11 @@ pub struct RenderArgs {
     /// to an uninterrupted render. A larger --spp than the checkpoint's extends it.
     #[arg(long, requires = "checkpoint")]
     resume: bool,
+    /// Start over although --checkpoint names an existing checkpoint, which the render's
+    /// first checkpoint then replaces. Without --resume or --restart, an existing
+    /// checkpoint is refused, so that forgetting --resume loses nothing.
+    #[arg(long, requires = "checkpoint", conflicts_with = "resume")]
+    restart: bool,
     /// Exit status when SIGINT/SIGTERM stopped the render before its last sample (the image
     /// and checkpoint are written all the same): e.g. 75 (EX_TEMPFAIL), so that a batch
     /// system sees the task as unfinished and retries it, resuming.
@@ -270,6 +275,7 @@ fn prepare_job(args: &RenderArgs, overrides: &Overrides) -> Result<Job> {
         path: args.checkpoint.clone(),
         every: std::time::Duration::from_secs_f64(args.checkpoint_every),
         resume: args.resume,
+        restart: args.restart,
     };
     Ok(Job {
         prepared,
