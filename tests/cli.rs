@@ -337,3 +337,38 @@ fn a_folder_at_an_output_path_is_refused_before_rendering() {
         );
     }
 }
+
+/// An OBJ whose `usemtl` names a material its MTL library lacks (here after a mangled
+/// `newmtl`) would shade grey without a word: it is refused, naming the file, the line and
+/// the materials the library does define.
+#[test]
+fn a_usemtl_of_an_undefined_material_is_refused_with_its_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    std::fs::write(
+        d.join("m.mtl"),
+        "newmtl white\nKd 0.8 0.8 0.8\nnewmt light\nKe 10 10 10\n",
+    )
+    .expect("write");
+    std::fs::write(
+        d.join("m.obj"),
+        "mtllib m.mtl\nv -1 0 -1\nv 1 0 -1\nv 0 0 1\nv -1 1 -1\nv 1 1 -1\nv 0 1 1\n\
+         usemtl white\nf 1 2 3\nusemtl light\nf 4 6 5\n",
+    )
+    .expect("write");
+    let o = wavepath(
+        &[
+            "render", "m.obj", "--spp", "1", "--width", "8", "--height", "8",
+        ],
+        d,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success()
+            && err.contains("m.obj:10")
+            && err.contains("usemtl light")
+            && err.contains("white")
+            && !err.contains("panicked"),
+        "{err}"
+    );
+}

@@ -5,6 +5,7 @@ pub mod file;
 pub mod hash;
 pub mod mtl;
 pub mod obj;
+pub mod statements;
 
 use anyhow::{Context, Result, bail};
 use glam::Vec3;

@@ -41,6 +41,8 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
     let mtl_problem: RefCell<Option<String>> = RefCell::new(None);
     let mtl_missing: RefCell<Option<PathBuf>> = RefCell::new(None);
     let mtl_read: RefCell<Option<PathBuf>> = RefCell::new(None);
+    let mtl_warnings: RefCell<Vec<String>> = RefCell::new(Vec::new());
+    let statements = super::statements::scan_obj(path, &String::from_utf8_lossy(&text));
     let options = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
@@ -55,6 +57,9 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
             return Err(tobj::LoadError::OpenFileFailed);
         };
         *mtl_read.borrow_mut() = Some(mtl_path.clone());
+        mtl_warnings
+            .borrow_mut()
+            .extend(super::statements::scan_mtl(&mtl_path, &mtl_text));
         if let Some(problem) = mtl::first_problem(&mtl_text) {
             *mtl_problem.borrow_mut() = Some(format!("{}: {problem}", mtl_path.display()));
             return Err(tobj::LoadError::MaterialParseError);
@@ -69,7 +74,9 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
         bail!("malformed MTL file {problem}");
     }
     let mut mesh = ObjMesh::default();
-    mesh.sources.extend(mtl_read.into_inner());
+    mesh.warnings.extend(statements.warnings);
+    mesh.warnings.extend(mtl_warnings.into_inner());
+    let library = mtl_read.into_inner();
     let loaded = match materials {
         Ok(m) => m,
         Err(_) => {
@@ -83,6 +90,26 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
             Vec::new()
         }
     };
+    // A `usemtl` the library lacks would silently shade grey: refused, where a library was
+    // read (without one, every face is grey and a warning says so).
+    if let Some(library) = &library {
+        for (line, name) in &statements.usemtl {
+            if !loaded.iter().any(|m| &m.name == name) {
+                let defined: Vec<&str> = loaded.iter().map(|m| m.name.as_str()).collect();
+                bail!(
+                    "{}:{line}: `usemtl {name}`: {} defines no such material (it defines: {})",
+                    path.display(),
+                    library.display(),
+                    if defined.is_empty() {
+                        "none".to_string()
+                    } else {
+                        defined.join(", ")
+                    }
+                );
+            }
+        }
+    }
+    mesh.sources.extend(library);
     mesh.materials = loaded.iter().map(material_from_mtl).collect();
     for (material, source) in mesh.materials.iter_mut().zip(&loaded) {
         let Some(name) = &source.diffuse_texture else {
