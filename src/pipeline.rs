@@ -26,6 +26,7 @@ use wavepath_stages::features::{FeatureSet, Kernel, SceneFeatures, dispatch};
 use wavepath_stages::film::tile::FilmTile;
 use wavepath_stages::kernels;
 use wavepath_stages::megakernel::{finish_paths, trace_paths};
+use wavepath_stages::named::Named;
 use wavepath_stages::policy::{MAX_BRANCH_LEAVES, PathPolicy};
 use wavepath_stages::queue::{EscapedQueue, HitQueue, PathQueue, ShadowQueue};
 use wavepath_stages::sampling::rng::SamplerKind;
@@ -72,18 +73,21 @@ impl PipelineKind {
     }
 }
 
+impl Named for PipelineKind {
+    const WHAT: &'static str = "pipeline";
+    const ALL: &'static [Self] = &PipelineKind::ALL;
+
+    fn name(self) -> &'static str {
+        PipelineKind::name(self)
+    }
+}
+
 impl std::str::FromStr for PipelineKind {
     type Err = String;
 
-    /// The pipeline of that [`PipelineKind::name`]; the error lists every name.
+    /// The value of that name ([`Named::from_name`]).
     fn from_str(name: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                let names = Self::ALL.map(Self::name).join(", ");
-                format!("unknown pipeline `{name}` (one of {names})")
-            })
+        Self::from_name(name)
     }
 }
 

@@ -12,17 +12,11 @@ use wavepath::pipeline::PipelineKind;
 use wavepath::prepare::{Overrides, Prepared, prepare};
 use wavepath_stages::accel::tracer::BvhKind;
 use wavepath_stages::estimator::EstimatorKind;
+use wavepath_stages::named::Named;
 use wavepath_stages::sampling::rng::SamplerKind;
 
-/// A choice the command line takes by name: one of the stage enums, which know their names
-/// but not clap.
-pub trait Named: Copy + Send + Sync + 'static {
-    /// Every value, in the order `--help` lists them.
-    const ALL: &'static [Self];
-
-    /// The value's command-line spelling.
-    fn name(self) -> &'static str;
-
+/// A choice the command line takes by name ([`Named`]), as `--help` lists its values.
+pub trait HelpListed: Named {
     /// The value as `--help` lists it: its name, and for some a line of help or an older
     /// spelling still accepted.
     fn possible_value(self) -> PossibleValue {
@@ -30,37 +24,11 @@ pub trait Named: Copy + Send + Sync + 'static {
     }
 }
 
-impl Named for EstimatorKind {
-    const ALL: &'static [Self] = &EstimatorKind::ALL;
+impl HelpListed for EstimatorKind {}
+impl HelpListed for SamplerKind {}
+impl HelpListed for PipelineKind {}
 
-    fn name(self) -> &'static str {
-        EstimatorKind::name(self)
-    }
-}
-
-impl Named for SamplerKind {
-    const ALL: &'static [Self] = &SamplerKind::ALL;
-
-    fn name(self) -> &'static str {
-        SamplerKind::name(self)
-    }
-}
-
-impl Named for PipelineKind {
-    const ALL: &'static [Self] = &PipelineKind::ALL;
-
-    fn name(self) -> &'static str {
-        PipelineKind::name(self)
-    }
-}
-
-impl Named for BvhKind {
-    const ALL: &'static [Self] = &BvhKind::ALL;
-
-    fn name(self) -> &'static str {
-        BvhKind::name(self)
-    }
-
+impl HelpListed for BvhKind {
     fn possible_value(self) -> PossibleValue {
         let value = PossibleValue::new(self.name());
         match self {
@@ -78,7 +46,7 @@ impl Named for BvhKind {
 }
 
 /// The value parser of a [`Named`] argument: `value_parser = named::<BvhKind>()`.
-pub fn named<T: Named>() -> NamedParser<T> {
+pub fn named<T: HelpListed>() -> NamedParser<T> {
     NamedParser(PhantomData)
 }
 
@@ -87,7 +55,7 @@ pub fn named<T: Named>() -> NamedParser<T> {
 #[derive(Clone)]
 pub struct NamedParser<T>(PhantomData<fn() -> T>);
 
-impl<T: Named> TypedValueParser for NamedParser<T> {
+impl<T: HelpListed> TypedValueParser for NamedParser<T> {
     type Value = T;
 
     fn parse_ref(
@@ -196,7 +164,7 @@ mod tests {
     /// command line's parser, and an unknown name is refused by both.
     fn names_read_back<T>()
     where
-        T: Named + std::str::FromStr<Err = String> + PartialEq + std::fmt::Debug,
+        T: HelpListed + std::str::FromStr<Err = String> + PartialEq + std::fmt::Debug,
     {
         let cmd = clap::Command::new("test");
         for &kind in T::ALL {

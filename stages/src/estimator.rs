@@ -30,6 +30,7 @@
 //! `--max-depth D` caps any estimator at D vertices and turns Russian roulette off (the
 //! lecture's 3- against 17-bounce energy loss).
 
+use crate::named::Named;
 use glam::Vec3;
 
 /// A way of estimating the rendering equation along a path.
@@ -287,18 +288,21 @@ impl EstimatorKind {
     }
 }
 
+impl Named for EstimatorKind {
+    const WHAT: &'static str = "estimator";
+    const ALL: &'static [Self] = &EstimatorKind::ALL;
+
+    fn name(self) -> &'static str {
+        EstimatorKind::name(self)
+    }
+}
+
 impl std::str::FromStr for EstimatorKind {
     type Err = String;
 
-    /// The estimator of that [`EstimatorKind::name`]; the error lists every name.
+    /// The value of that name ([`Named::from_name`]).
     fn from_str(name: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                let names = Self::ALL.map(Self::name).join(", ");
-                format!("unknown estimator `{name}` (one of {names})")
-            })
+        Self::from_name(name)
     }
 }
 

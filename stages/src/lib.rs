@@ -30,6 +30,7 @@ pub mod estimator;
 pub mod features;
 pub mod kernels;
 pub mod megakernel;
+pub mod named;
 pub mod policy;
 pub mod queue;
 pub mod stage;

@@ -12,6 +12,7 @@ use crate::accel::shadow_occluders::{ShadowOccluders, shadow_occluders};
 use crate::camera::Camera;
 use crate::geometry::watertight::ShearedRay;
 use crate::kernels::{self, ShadowTreeKind};
+use crate::named::Named;
 use crate::queue::NO_HIT;
 use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb;
@@ -52,18 +53,21 @@ impl BvhKind {
     }
 }
 
+impl Named for BvhKind {
+    const WHAT: &'static str = "BVH layout";
+    const ALL: &'static [Self] = &BvhKind::ALL;
+
+    fn name(self) -> &'static str {
+        BvhKind::name(self)
+    }
+}
+
 impl std::str::FromStr for BvhKind {
     type Err = String;
 
-    /// The layout of that [`BvhKind::name`]; the error lists every name.
+    /// The value of that name ([`Named::from_name`]).
     fn from_str(name: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                let names = Self::ALL.map(Self::name).join(", ");
-                format!("unknown BVH layout `{name}` (one of {names})")
-            })
+        Self::from_name(name)
     }
 }
 

@@ -20,6 +20,7 @@
 //! a pure function of (seed, pixel, sample, dimension). The key says which sampler made it
 //! (its top bit), so the kernels need no extra parameter.
 
+use crate::named::Named;
 use crate::sampling::sobol_pair::{hash_lanes, sobol_pair, sobol_pair_lanes};
 use sobol_burley::parts::hash;
 use wide::{f32x8, u32x8};
@@ -66,18 +67,21 @@ impl SamplerKind {
     }
 }
 
+impl Named for SamplerKind {
+    const WHAT: &'static str = "sampler";
+    const ALL: &'static [Self] = &SamplerKind::ALL;
+
+    fn name(self) -> &'static str {
+        SamplerKind::name(self)
+    }
+}
+
 impl std::str::FromStr for SamplerKind {
     type Err = String;
 
-    /// The sampler of that [`SamplerKind::name`]; the error lists every name.
+    /// The value of that name ([`Named::from_name`]).
     fn from_str(name: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                let names = Self::ALL.map(Self::name).join(", ");
-                format!("unknown sampler `{name}` (one of {names})")
-            })
+        Self::from_name(name)
     }
 }
 
