@@ -20,3 +20,19 @@ pub fn lcg(state: &mut u64) -> f32 {
         .wrapping_add(1442695040888963407);
     ((*state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
 }
+
+/// A soup of `count` small random triangles in [-1, 1]³.
+pub fn soup_triangles(count: usize, seed: u64) -> Vec<Triangle> {
+    let mut s = seed;
+    (0..count)
+        .map(|_| {
+            let c = Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
+            let mut v = || c + 0.1 * Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
+            Triangle {
+                v0: v(),
+                v1: v(),
+                v2: v(),
+            }
+        })
+        .collect()
+}

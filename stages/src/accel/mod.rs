@@ -3,7 +3,7 @@
 //! are there for A/B; the camera's first hits are found per pixel block where few triangles
 //! cover it ([`camera_bins`]); shadow rays test only the triangles that can block them
 //! ([`shadow_occluders`]); scenes of a few dozen triangles skip the tree on AVX-512 CPUs
-//! ([`all_triangles`]).
+//! ([`all_triangles`]). Every tree starts from the same PLOC clustering ([`clustering`]).
 
 #[cfg(target_arch = "x86_64")]
 pub mod all_triangles;
@@ -12,6 +12,7 @@ pub mod all_triangles;
 pub mod all_triangles;
 pub mod bvh8;
 pub mod camera_bins;
+pub mod clustering;
 pub mod prefetch;
 pub mod shadow_occluders;
 pub mod tracer;

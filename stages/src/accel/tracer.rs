@@ -8,6 +8,7 @@
 use crate::accel::all_triangles::RaysInLanes;
 use crate::accel::bvh8::Bvh8;
 use crate::accel::camera_bins::CameraBins;
+use crate::accel::clustering::{binary_bvh, compressed_wide_bvh};
 use crate::accel::shadow_occluders::{ShadowOccluders, shadow_occluders};
 use crate::camera::Camera;
 use crate::geometry::watertight::ShearedRay;
@@ -17,9 +18,7 @@ use crate::queue::NO_HIT;
 use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
-use obvhs::bvh2::builder::build_bvh2;
 use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
@@ -143,7 +142,6 @@ impl Tracer {
         // References, not copies: at a million triangles a copy is 48 MB to write (and to
         // fault in) where the references are 8 MB.
         let padded: Vec<PaddedTriangle> = triangles.iter().map(PaddedTriangle).collect();
-        let mut core = Duration::ZERO;
         let params = build_params(kind);
         let (accel, order) = match kind {
             BvhKind::Bvh8 => {
@@ -151,12 +149,12 @@ impl Tracer {
                 (Accel::Bvh8(bvh), order)
             }
             BvhKind::Cwbvh => {
-                let bvh = build_cwbvh(&padded, params, &mut core);
+                let bvh = compressed_wide_bvh(&padded, &params);
                 let order = bvh.primitive_indices.clone();
                 (Accel::Cwbvh(bvh), order)
             }
             BvhKind::Binary => {
-                let bvh = build_bvh2(&padded, params, &mut core);
+                let bvh = binary_bvh(&padded, &params);
                 let order = bvh.primitive_indices.clone();
                 (Accel::Binary(bvh), order)
             }

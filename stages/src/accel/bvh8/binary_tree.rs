@@ -197,7 +197,7 @@ impl<'a> BinaryTree<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::accel::bvh8::tests::soup_triangles;
+    use crate::test_support::soup_triangles;
     use obvhs::BvhBuildParams;
     use obvhs::bvh2::leaf_collapser::collapse;
     use obvhs::bvh2::reinsertion::ReinsertionOptimizer;

@@ -1,9 +1,9 @@
-//! The BVH8 built from scratch: obvhs's PLOC and reinsertion make the binary tree, whose
-//! leaves are then chosen and collapsed here ([`Bvh8::from_uncollapsed_bvh2`]).
+//! The BVH8 built from scratch: PLOC ([`clustered`]) and obvhs's reinsertion make the
+//! binary tree, whose leaves are then chosen and collapsed here
+//! ([`Bvh8::from_uncollapsed_bvh2`]).
 
 use super::Bvh8;
-use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
-use obvhs::ploc::PlocBuilder;
+use crate::accel::clustering::clustered;
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
 
@@ -26,14 +26,7 @@ impl Bvh8 {
             !params.pre_split && params.post_collapse_reinsertion_batch_ratio_multiplier == 0.0,
             "pre-splits and post-collapse reinsertion are not supported"
         );
-        let mut binary = PlocBuilder::with_capacity(boxes.len()).build(
-            params.ploc_search_distance,
-            boxes,
-            (0..boxes.len() as u32).collect(),
-            params.sort_precision,
-            params.search_depth_threshold,
-        );
-        ReinsertionOptimizer::default().run(&mut binary, params.reinsertion_batch_ratio, None);
+        let binary = clustered(boxes, params);
         Self::from_uncollapsed_bvh2(&binary, triangles, params.collapse_traversal_cost)
     }
 }
@@ -42,7 +35,8 @@ impl Bvh8 {
 mod tests {
     use super::*;
     use crate::accel::bvh8::LEAF_TRIANGLES;
-    use crate::accel::bvh8::tests::{layout, soup_triangles};
+    use crate::accel::bvh8::tests::layout;
+    use crate::test_support::soup_triangles;
     use obvhs::bvh2::builder::build_bvh2;
 
     #[test]

@@ -403,7 +403,7 @@ type LeafRay = PacketRay<f32x4>;
 mod tests {
     use super::*;
     use crate::geometry::watertight::ShearedRay;
-    use crate::test_support::lcg;
+    use crate::test_support::{lcg, soup_triangles};
     use obvhs::BvhBuildParams;
     use obvhs::bvh2::Bvh2;
     use obvhs::bvh2::builder::build_bvh2;
@@ -442,22 +442,6 @@ mod tests {
         let nodes = nodes.map(|n| (n.bounds.map(|b| b.to_array().map(f32::to_bits)), n.children));
         let packets = bvh.packets.iter().map(|p| (p.first, p.count));
         (nodes.collect(), packets.collect())
-    }
-
-    /// A soup of `count` small random triangles in [-1, 1]³.
-    pub(super) fn soup_triangles(count: usize, seed: u64) -> Vec<Triangle> {
-        let mut s = seed;
-        (0..count)
-            .map(|_| {
-                let c = Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
-                let mut v = || c + 0.1 * Vec3A::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
-                Triangle {
-                    v0: v(),
-                    v1: v(),
-                    v2: v(),
-                }
-            })
-            .collect()
     }
 
     #[test]
