@@ -8,7 +8,9 @@
 //! resumed film has the bits of an uninterrupted render of `A..B`.
 
 use crate::film::Film;
-use crate::film::file::{FilmIdentity, FilmState, format_ranges, write_film};
+use crate::film::file::{FilmIdentity, format_ranges, write_film};
+use crate::film::pixel_sums::PixelSumsMut;
+use crate::film::reading::{FilmHeader, read_rows};
 use crate::pipeline::{PassProgress, SampleRun, film_for, render_samples};
 use crate::prepare::Prepared;
 use anyhow::{Context, Result, bail};
@@ -39,6 +41,8 @@ pub struct CheckpointedRender {
     pub film: Film,
     /// The sample indices of every pixel the film holds.
     pub held: std::ops::Range<u32>,
+    /// The sample indices the render was asked for: more than `held` when stopped.
+    pub requested: std::ops::Range<u32>,
     /// The sample index resumed from, when a checkpoint was resumed.
     pub resumed_from: Option<u32>,
     /// True when `stop` ended the render before the last sample.
@@ -74,8 +78,9 @@ pub fn render_checkpointed(
         .context("the sample range ends beyond 2^32 - 1")?;
     let mut start = target_start;
     let mut resumed_from = None;
-    // The checkpoint is read before the film is made, so that the file's decoded channels
-    // are gone by then: at 1920×1080 the channels, the state and the film are 300 MB each.
+    // The checkpoint's header is checked first; its rows then go straight into the film,
+    // one scan-line block at a time, so that resuming costs what a render does (a whole
+    // decoded file beside the film cost 1.86 times as much; BENCHMARKS.md, "Peak memory").
     let mut checkpoint = None;
     if let Some(path) = plan
         .path
@@ -86,9 +91,9 @@ pub fn render_checkpointed(
     }
     if let Some(path) = plan.path.as_deref().filter(|_| plan.resume) {
         if path.exists() {
-            let state = FilmState::read(path)?;
-            start = resumable_end(&state, identity, path, target_start..target_end)?;
-            checkpoint = Some((path, state));
+            let header = FilmHeader::read(path)?;
+            start = resumable_end(&header, identity, path, target_start..target_end)?;
+            checkpoint = Some((path, header));
         } else {
             note(&format!(
                 "no checkpoint at {} yet: starting from sample {target_start}",
@@ -97,10 +102,8 @@ pub fn render_checkpointed(
         }
     }
     let mut film = film_for(world, settings, false);
-    if let Some((path, state)) = checkpoint {
-        state
-            .load_into(&mut film)
-            .with_context(|| format!("checkpoint {}", path.display()))?;
+    if let Some((path, header)) = checkpoint {
+        load_checkpoint(path, &header, &mut film)?;
         resumed_from = Some(start);
         note(&format!(
             "resuming from {}: it holds sample indices {}..{start}",
@@ -122,7 +125,7 @@ pub fn render_checkpointed(
             && p.next_sample < target_end
         {
             let held = target_start..p.next_sample;
-            if let Err(e) = write_checkpoint(film, identity, std::slice::from_ref(&held), path) {
+            if let Err(e) = write_checkpoint(film, identity, held, target_end, path) {
                 write_error = Some(e);
                 return ControlFlow::Break(());
             }
@@ -140,24 +143,57 @@ pub fn render_checkpointed(
     }
     let held = target_start..next;
     if let Some(path) = &plan.path {
-        write_checkpoint(&film, identity, std::slice::from_ref(&held), path)?;
+        write_checkpoint(&film, identity, held.clone(), target_end, path)?;
         checkpoints += 1;
     }
     Ok(CheckpointedRender {
         cost: run,
         film,
         held,
+        requested: target_start..target_end,
         resumed_from,
         stopped: next < target_end,
         checkpoints,
     })
 }
 
-/// Checks that the checkpoint `state` (read from `path`) can be continued into the
-/// render of sample indices `target` with `identity`, and returns the sample index to
-/// continue from.
+/// Puts the sums of the checkpoint at `path`, whose header is `header`, into `film` (new,
+/// of the checkpoint's resolution), row by row.
+fn load_checkpoint(path: &Path, header: &FilmHeader, film: &mut Film) -> Result<()> {
+    let checkpoint = || format!("checkpoint {}", path.display());
+    if (film.width, film.height) != (header.width, header.height) {
+        bail!(
+            "{} is {}x{} but this render is {}x{}",
+            checkpoint(),
+            header.width,
+            header.height,
+            film.width,
+            film.height
+        );
+    }
+    let read = read_rows(path, |y, row| {
+        film.update_row(y, |x, sum, sum_sq, count| {
+            let stored = &row[x as usize];
+            (*sum, *sum_sq, *count) = (stored.sum, stored.sum_sq, stored.count);
+        });
+        Ok(())
+    })
+    .with_context(checkpoint)?;
+    if read != *header {
+        bail!("{} changed while it was read", checkpoint());
+    }
+    // The count of dropped samples is kept for the whole film; any tile may hold it.
+    if let Some(tile) = film.tiles.first_mut() {
+        tile.dropped = header.dropped;
+    }
+    Ok(())
+}
+
+/// Checks that the checkpoint whose header is `state` (read from `path`) can be continued
+/// into the render of sample indices `target` with `identity`, and returns the sample
+/// index to continue from.
 fn resumable_end(
-    state: &FilmState,
+    state: &FilmHeader,
     identity: &FilmIdentity,
     path: &Path,
     target: std::ops::Range<u32>,
@@ -201,9 +237,9 @@ fn refuse_to_replace(
         return Ok(());
     }
     let start = target.start;
-    let continuable = FilmState::read(path)
+    let continuable = FilmHeader::read(path)
         .ok()
-        .and_then(|state| resumable_end(&state, identity, path, target).ok());
+        .and_then(|header| resumable_end(&header, identity, path, target).ok());
     match continuable {
         Some(end) => bail!(
             "checkpoint {} already holds sample indices {}..{end} of this render: add \
@@ -219,13 +255,17 @@ fn refuse_to_replace(
     }
 }
 
+/// Writes `film`, holding sample indices `held` of a render asked for `held.start..end`,
+/// as the checkpoint at `path`.
 fn write_checkpoint(
     film: &Film,
     identity: &FilmIdentity,
-    held: &[std::ops::Range<u32>],
+    held: std::ops::Range<u32>,
+    end: u32,
     path: &Path,
 ) -> Result<()> {
-    write_film(film, identity, held, path).with_context(|| {
+    let requested = held.start..end;
+    write_film(film, identity, &[held], &[requested], path).with_context(|| {
         format!(
             "checkpoint {} not written (the last good one, if any, is kept)",
             path.display()

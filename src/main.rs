@@ -69,8 +69,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// Runs the command; its exit status (0, or `render --stopped-exit-code` when a signal
-/// stopped the render).
+/// Runs the command; its exit status (0, or `render --stopped-exit-code`, 75 by default,
+/// when a signal stopped the render).
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Render(args) => return render::render_command(args),

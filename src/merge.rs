@@ -11,15 +11,77 @@
 //! [`ExactSum`]: wavepath_stages::film::exact_sum::ExactSum
 
 use crate::film::file::{FilmState, format_ranges};
+use crate::film::pixel_sums::PixelSumsMut;
+use crate::film::reading::{FilmHeader, read_rows};
 use anyhow::{Result, bail};
 use std::ops::Range;
 use std::path::PathBuf;
 
-/// Adds `parts` (each with the file it came from, for messages). They must be of one scene
-/// and settings (their identities equal), of one resolution, and hold sample ranges that do
-/// not overlap; unless `allow_gaps`, together they must hold every sample index from the
-/// lowest to the highest.
-pub fn merge(parts: &[(PathBuf, FilmState)], allow_gaps: bool) -> Result<FilmState> {
+/// What a merge lets through that it refuses by default.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Leniency {
+    /// Sample indices between the lowest and the highest that no part holds.
+    pub gaps: bool,
+    /// Parts that hold fewer samples than they were asked for (stopped by a signal).
+    pub partial: bool,
+}
+
+/// Adds the parts at the given paths, whose headers are given (read first, so that every
+/// refusal comes before any pixel is decoded: [`check`]). The parts are then read one at a
+/// time, a scan-line block at a time, into the merged film: a merge holds one film
+/// whatever the number of parts.
+pub fn merge(parts: &[(PathBuf, FilmHeader)], leniency: Leniency) -> Result<FilmState> {
+    check(parts, leniency)?;
+    // Parts in the order of their first sample index, so that the f64 second moments are
+    // added in sample order.
+    let mut order: Vec<usize> = (0..parts.len()).collect();
+    order.sort_by_key(|&i| parts[i].1.ranges.first().map(|r| r.start));
+    let first = &parts[order[0]].1;
+    let held = parts
+        .iter()
+        .flat_map(|(_, part)| part.ranges.iter().cloned());
+    let requested = parts
+        .iter()
+        .flat_map(|(_, part)| part.requested.iter().cloned());
+    let mut merged = FilmState::empty(
+        first.width,
+        first.height,
+        first.identity.clone(),
+        union(held),
+        union(requested),
+    );
+    merged.dropped = parts.iter().map(|(_, part)| part.dropped).sum();
+    for &i in &order {
+        let (path, header) = &parts[i];
+        let mut overflow = false;
+        let read = read_rows(path, |y, row| {
+            merged.update_row(y, |x, sum, sum_sq, count| {
+                let part = &row[x as usize];
+                for c in 0..3 {
+                    sum[c].add(&part.sum[c]);
+                    sum_sq[c] += part.sum_sq[c];
+                }
+                match count.checked_add(part.count) {
+                    Some(total) => *count = total,
+                    None => overflow = true,
+                }
+            });
+            Ok(())
+        })?;
+        if overflow {
+            bail!("more than 2^32 - 1 samples in a pixel");
+        }
+        if read != *header {
+            bail!("{} changed while it was merged", path.display());
+        }
+    }
+    Ok(merged)
+}
+
+/// Refuses parts that cannot be added: of another scene or settings, of another
+/// resolution, holding overlapping sample indices, leaving indices out (unless
+/// `leniency.gaps`), or stopped before their last sample (unless `leniency.partial`).
+pub fn check(parts: &[(PathBuf, FilmHeader)], leniency: Leniency) -> Result<()> {
     let Some((first_path, first)) = parts.first() else {
         bail!("no parts to merge");
     };
@@ -40,7 +102,18 @@ pub fn merge(parts: &[(PathBuf, FilmState)], allow_gaps: bool) -> Result<FilmSta
             );
         }
     }
-
+    if !leniency.partial
+        && let Some((path, part)) = parts.iter().find(|(_, part)| part.stopped_early())
+    {
+        bail!(
+            "{} holds sample indices {} of the {} it was asked for: its render was stopped \
+             before the end (resume it with the same command and --resume, or pass \
+             --allow-partial to merge what it holds)",
+            path.display(),
+            format_ranges(&part.ranges),
+            format_ranges(&part.requested)
+        );
+    }
     let mut ranges: Vec<(Range<u32>, usize)> = parts
         .iter()
         .enumerate()
@@ -61,7 +134,7 @@ pub fn merge(parts: &[(PathBuf, FilmState)], allow_gaps: bool) -> Result<FilmSta
                 b.end
             );
         }
-        if a.end < b.start && !allow_gaps {
+        if a.end < b.start && !leniency.gaps {
             bail!(
                 "no part holds sample indices {}..{} (between {} and {}); --allow-gaps \
                  merges anyway",
@@ -72,38 +145,17 @@ pub fn merge(parts: &[(PathBuf, FilmState)], allow_gaps: bool) -> Result<FilmSta
             );
         }
     }
-
-    // Parts in the order of their first sample index, so that the f64 second moments are
-    // added in sample order.
-    let mut order: Vec<usize> = (0..parts.len()).collect();
-    order.sort_by_key(|&i| parts[i].1.ranges.first().map(|r| r.start));
-    let mut merged = FilmState {
-        ranges: coalesce(ranges.into_iter().map(|(r, _)| r)),
-        git_revision: env!("WAVEPATH_GIT_REVISION").to_string(),
-        ..parts[order[0]].1.clone()
-    };
-    for &i in &order[1..] {
-        let part = &parts[i].1;
-        for p in 0..merged.count.len() {
-            for c in 0..3 {
-                merged.sum[p][c].add(&part.sum[p][c]);
-                merged.sum_sq[p][c] += part.sum_sq[p][c];
-            }
-            merged.count[p] = merged.count[p]
-                .checked_add(part.count[p])
-                .ok_or_else(|| anyhow::anyhow!("more than 2^32 - 1 samples in a pixel"))?;
-        }
-        merged.dropped += part.dropped;
-    }
-    Ok(merged)
+    Ok(())
 }
 
-/// Sorted ranges with touching neighbours joined: `0..4, 4..8, 12..16` → `0..8, 12..16`.
-fn coalesce(sorted: impl Iterator<Item = Range<u32>>) -> Vec<Range<u32>> {
+/// The union of `ranges` (of several parts), sorted and coalesced.
+fn union(ranges: impl Iterator<Item = Range<u32>>) -> Vec<Range<u32>> {
+    let mut sorted: Vec<Range<u32>> = ranges.collect();
+    sorted.sort_by_key(|r| (r.start, r.end));
     let mut out: Vec<Range<u32>> = Vec::new();
     for r in sorted {
         match out.last_mut() {
-            Some(last) if last.end == r.start => last.end = r.end,
+            Some(last) if last.end >= r.start => last.end = last.end.max(r.end),
             _ => out.push(r),
         }
     }
@@ -111,7 +163,7 @@ fn coalesce(sorted: impl Iterator<Item = Range<u32>>) -> Vec<Range<u32>> {
 }
 
 /// The sample ranges `parts` hold, as text, for messages.
-pub fn describe(parts: &[(PathBuf, FilmState)]) -> String {
+pub fn describe(parts: &[(PathBuf, FilmHeader)]) -> String {
     parts
         .iter()
         .map(|(path, part)| format!("{} ({})", path.display(), format_ranges(&part.ranges)))
@@ -124,9 +176,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn coalesce_joins_touching_ranges_only() {
+    fn the_union_joins_touching_ranges_only() {
         assert_eq!(
-            coalesce([0..4, 4..8, 12..16, 16..17].into_iter()),
+            union([12..16, 0..4, 4..8, 16..17].into_iter()),
             vec![0..8, 12..17]
         );
     }

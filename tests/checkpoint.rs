@@ -199,11 +199,8 @@ fn sigterm_stops_cleanly_with_an_image_and_a_checkpoint_that_resumes() {
     sigterm(&child);
     let stopped = child.wait_with_output().expect("ends");
     let stderr = String::from_utf8_lossy(&stopped.stderr);
-    assert!(
-        stopped.status.success(),
-        "exit {}: {stderr}",
-        stopped.status
-    );
+    // A stopped render tells a batch system that it did not finish: EX_TEMPFAIL.
+    assert_eq!(stopped.status.code(), Some(75), "{stderr}");
     assert!(stderr.contains("stopped by a signal"), "{stderr}");
     let image = FilmState::read(&out).expect("the image of what was rendered");
     let checkpoint = FilmState::read(&ck).expect("the checkpoint");
@@ -221,14 +218,15 @@ fn sigterm_stops_cleanly_with_an_image_and_a_checkpoint_that_resumes() {
         uninterrupted(dir.path())
     );
 
-    // For batch systems, a stopped render can exit with a status of its own.
+    // The status of a stopped render can be chosen (0 for a supervisor that restarts
+    // whatever fails).
     let ck2 = dir.path().join("ck2.exr");
     let mut args = checkpointed_args(&out, ck2.to_str().expect("utf-8"), SPP);
-    args.extend(["--stopped-exit-code".to_string(), "75".to_string()]);
+    args.extend(["--stopped-exit-code".to_string(), "0".to_string()]);
     let mut child = spawn(&args, dir.path());
     wait_for(&ck2, &mut child);
     sigterm(&child);
-    assert_eq!(child.wait().expect("ends").code(), Some(75));
+    assert_eq!(child.wait().expect("ends").code(), Some(0));
 }
 
 /// Signals as supervisors send them: GNU `timeout` sends SIGTERM to the process and then
@@ -254,11 +252,7 @@ fn repeated_stop_signals_still_leave_the_image_and_the_checkpoint() {
         assert!(status.success());
         let stopped = child.wait_with_output().expect("ends");
         let stderr = String::from_utf8_lossy(&stopped.stderr);
-        assert!(
-            stopped.status.success(),
-            "{name}: exit {}: {stderr}",
-            stopped.status
-        );
+        assert_eq!(stopped.status.code(), Some(75), "{name}: {stderr}");
         assert!(stderr.contains("stopped by a signal"), "{name}: {stderr}");
         let image = FilmState::read(&out).expect("the image of what was rendered");
         let checkpoint = FilmState::read(&ck).expect("the checkpoint");
@@ -477,4 +471,65 @@ fn a_failed_checkpoint_write_is_an_error_and_keeps_the_last_good_checkpoint() {
     // Without the limit, the same command finishes what the checkpoint started.
     assert_ok(&run(&args, dir.path()), "the render after the failure");
     assert_eq!(held_end(&FilmState::read(&out).expect("reads")), 256);
+}
+
+/// A shard stopped by a signal records the range it was asked for; `merge` refuses it
+/// (naming it and both ranges) unless told `--allow-partial`, and merges it once resumed.
+#[test]
+fn a_stopped_shard_is_refused_by_merge_until_it_is_resumed() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (first, second) = (dir.path().join("a.exr"), dir.path().join("b.exr"));
+    let ck = dir.path().join("a.ck.exr");
+    let args = render_args(
+        &first,
+        &[
+            "--sample-range",
+            "0..8192",
+            "--checkpoint",
+            ck.to_str().expect("utf-8"),
+            "--checkpoint-every",
+            "0",
+            "--resume",
+        ],
+    );
+    let mut child = spawn(&args, dir.path());
+    wait_for(&ck, &mut child);
+    sigterm(&child);
+    assert_eq!(child.wait().expect("ends").code(), Some(75));
+    let stopped_at = held_end(&FilmState::read(&first).expect("the stopped shard"));
+    assert!(stopped_at < 8192, "the shard was not stopped");
+    let tail = render_args(&second, &["--sample-range", "8192..8200"]);
+    assert_ok(&run(&tail, dir.path()), "second shard");
+
+    let merge = |extra: &[&str]| {
+        let mut merge_args: Vec<String> = ["merge", "a.exr", "b.exr", "--out", "m.exr"]
+            .map(String::from)
+            .to_vec();
+        merge_args.extend(extra.iter().map(|s| s.to_string()));
+        run(&merge_args, dir.path())
+    };
+    let refused = merge(&[]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success()
+            && err.contains("a.exr")
+            && err.contains(&format!("0..{stopped_at}"))
+            && err.contains("0..8192")
+            && err.contains("--allow-partial"),
+        "{err}"
+    );
+    assert!(!dir.path().join("m.exr").exists());
+
+    let partial = merge(&["--allow-partial", "--allow-gaps"]);
+    assert_ok(&partial, "merge --allow-partial");
+    let merged = FilmState::read(&dir.path().join("m.exr")).expect("reads");
+    assert_eq!(merged.ranges, vec![0..stopped_at, 8192..8200]);
+    assert_eq!(merged.requested, vec![0..8200]);
+
+    // Resumed (the same command), the shard is whole and merges without a word.
+    assert_ok(&run(&args, dir.path()), "resumed shard");
+    assert_ok(&merge(&[]), "merge of the finished shards");
+    let merged = FilmState::read(&dir.path().join("m.exr")).expect("reads");
+    assert_eq!(merged.ranges, vec![0..8200]);
+    assert_eq!(merged.requested, vec![0..8200]);
 }

@@ -86,6 +86,7 @@ fn the_variance_layer_is_an_unbiased_estimate_of_the_squared_error() {
         &film,
         FilmIdentity::new("furnace", &settings, BvhKind::Bvh8, false, true),
         std::iter::once(0..8).collect(),
+        std::iter::once(0..8).collect(),
     );
     let (mean, variance) = (state.mean(), state.variance_of_mean());
     let differences: Vec<f64> = mean

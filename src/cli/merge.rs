@@ -3,7 +3,9 @@
 use super::common::exr_path;
 use anyhow::Result;
 use std::path::PathBuf;
-use wavepath::film::file::{FilmState, format_ranges};
+use wavepath::film::file::format_ranges;
+use wavepath::film::reading::FilmHeader;
+use wavepath::merge::Leniency;
 use wavepath::sys::atomic_file::check_writable;
 
 /// The arguments of `wavepath merge`.
@@ -19,6 +21,12 @@ pub struct MergeArgs {
     /// (the result records exactly which ranges it holds).
     #[arg(long)]
     allow_gaps: bool,
+    /// Merge parts that hold fewer samples than they were asked for (a render stopped by a
+    /// signal before its end: the result records the ranges asked for and those held).
+    /// Without it such a part is refused, so that a pre-empted shard is resumed rather
+    /// than silently merged short.
+    #[arg(long)]
+    allow_partial: bool,
 }
 
 /// `wavepath merge`: writes the merged EXR and its PNG, and prints a JSON line of what it
@@ -32,12 +40,16 @@ pub fn merge_command(args: MergeArgs) -> Result<()> {
         &parts,
     )?;
     check_writable(&args.out)?;
-    let parts: Vec<(PathBuf, FilmState)> = args
+    let parts: Vec<(PathBuf, FilmHeader)> = args
         .parts
         .iter()
-        .map(|path| Ok((path.clone(), FilmState::read(path)?)))
+        .map(|path| Ok((path.clone(), FilmHeader::read(path)?)))
         .collect::<Result<_>>()?;
-    let merged = wavepath::merge::merge(&parts, args.allow_gaps)?;
+    let leniency = Leniency {
+        gaps: args.allow_gaps,
+        partial: args.allow_partial,
+    };
+    let merged = wavepath::merge::merge(&parts, leniency)?;
     merged.write(&args.out)?;
     merged.mean().write_png(&png)?;
     eprintln!(
@@ -55,6 +67,7 @@ pub fn merge_command(args: MergeArgs) -> Result<()> {
             "out": args.out.display().to_string(),
             "parts": parts.len(),
             "sample_ranges": format_ranges(&merged.ranges),
+            "requested_ranges": format_ranges(&merged.requested),
             "spp": merged.spp(),
             "nan_or_inf_dropped": merged.dropped,
         })

@@ -153,14 +153,15 @@ pub struct RenderArgs {
     #[arg(long, requires = "checkpoint", conflicts_with = "resume")]
     restart: bool,
     /// Exit status when SIGINT/SIGTERM stopped the render before its last sample (the image
-    /// and checkpoint are written all the same): e.g. 75 (EX_TEMPFAIL), so that a batch
-    /// system sees the task as unfinished and retries it, resuming.
-    #[arg(long, value_name = "CODE", default_value_t = 0)]
+    /// and checkpoint are written all the same). By default 75 (EX_TEMPFAIL): a batch
+    /// system sees the task as unfinished and can retry it, resuming; 0 treats a stopped
+    /// render as done.
+    #[arg(long, value_name = "CODE", default_value_t = 75)]
     stopped_exit_code: u8,
 }
 
-/// `wavepath render`; its exit status is 0, or `--stopped-exit-code` when a signal stopped
-/// the render before its last sample.
+/// `wavepath render`; its exit status is 0, or `--stopped-exit-code` (75 by default) when
+/// a signal stopped the render before its last sample.
 pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let overrides = checked_overrides(&args)?;
     let stop = stop_on_signals()?;
@@ -340,6 +341,7 @@ fn write_images(job: &Job, run: &CheckpointedRender) -> Result<Written> {
                 &run.film,
                 &job.identity,
                 std::slice::from_ref(&run.held),
+                std::slice::from_ref(&run.requested),
                 &job.out,
             )
         },
@@ -410,6 +412,7 @@ struct Summary {
     relative_bias: Option<[f64; 3]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     relmse: Option<f64>,
+    requested_sample_range: [u32; 2],
     resumed_from: Option<u32>,
     #[serde(skip_serializing_if = "Option::is_none")]
     rmse: Option<f64>,
@@ -481,6 +484,7 @@ fn summary(
         rays_per_second: output.profile.rays() as f64 / output.seconds,
         relative_bias: error.as_ref().map(|e| e.relative_bias),
         relmse: error.as_ref().map(|e| e.relmse),
+        requested_sample_range: [run.requested.start, run.requested.end],
         resumed_from: run.resumed_from,
         rmse: error.as_ref().map(|e| e.rmse),
         sample_range: [settings.first_sample, run.held.end],

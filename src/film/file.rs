@@ -16,7 +16,8 @@
 //! [`wavepath_stages::accel::camera_bins`]), `shadow_occluders` (`off` under
 //! `--no-shadow-occluders`, see [`wavepath_stages::accel::shadow_occluders`]),
 //! `version` (these must match for films to be added), the `sample_ranges`
-//! held (`0..4096`, or `0..8,16..24` after a merge with gaps), `spp`, `dropped`,
+//! held (`0..4096`, or `0..8,16..24` after a merge with gaps), the `requested_ranges` the
+//! render was asked for (more than it holds if a signal stopped it), `spp`, `dropped`,
 //! `git_revision`, and `checksum`, a SHA-256 of the state, so that a corrupted file is
 //! refused rather than resumed from. One attribute, not one per key, because the EXR
 //! writer orders the others by a hash map: with one, the same film gives the same bytes.
@@ -24,28 +25,30 @@
 
 use crate::film::Film;
 use crate::film::channels::{Column, LazyChannel};
-use crate::film::pixel_sums::{PixelSum, PixelSums};
+use crate::film::pixel_sums::{PixelSum, PixelSums, PixelSumsMut};
+use crate::film::reading::{FilmHeader, StoredPixel, read_rows, read_rows_from};
 use crate::image::Image;
 use crate::scene::hash::hex;
 use crate::sys::atomic_file::write_atomically_by;
 use anyhow::{Context, Result, anyhow, bail};
 use exr::meta::attribute::LineOrder;
 use exr::prelude::{
-    AnyChannel, AnyChannels, AttributeValue, Blocks, Compression, Encoding, FlatSamples, Layer,
-    LayerAttributes, Text, WritableImage,
+    AnyChannel, AnyChannels, AttributeValue, Blocks, Compression, Encoding, Layer, LayerAttributes,
+    Text, WritableImage,
 };
 use sha2::{Digest, Sha256};
-use std::collections::HashMap;
 use std::io::{BufWriter, Cursor, Read, Seek, SeekFrom, Write};
 use std::ops::Range;
 use std::path::Path;
 use wavepath_stages::film::exact_sum::ExactSum;
-use wavepath_stages::film::tile::{FilmTile, Tile};
+use wavepath_stages::film::tile::Tile;
 
-const CHANNELS: [&str; 3] = ["R", "G", "B"];
-const PREFIX: &str = "wavepath.";
+/// The colour channels, in the order of the sums.
+pub(crate) const CHANNELS: [&str; 3] = ["R", "G", "B"];
+/// The prefix of the channels that hold the film's state.
+pub(crate) const PREFIX: &str = "wavepath.";
 /// The header attribute holding the `key=value` lines.
-const HEADER_ATTRIBUTE: &str = "wavepath";
+pub(crate) const HEADER_ATTRIBUTE: &str = "wavepath";
 
 /// What must be the same for two films' samples to be added together: the scene's files,
 /// everything that changes a sample's value, and wavepath's version.
@@ -118,25 +121,47 @@ pub struct FilmState {
     pub identity: FilmIdentity,
     /// The sample indices of every pixel the film holds: sorted, disjoint, non-empty.
     pub ranges: Vec<Range<u32>>,
+    /// The sample indices it was asked for ([`FilmHeader::requested`]).
+    pub requested: Vec<Range<u32>>,
     /// The git revision of the wavepath that wrote it (recorded, not checked).
     pub git_revision: String,
 }
 
 impl FilmState {
-    /// The state of `film`, which holds sample indices `ranges` made as `identity` says.
-    pub fn of_film(film: &Film, identity: FilmIdentity, ranges: Vec<Range<u32>>) -> Self {
-        let n = film.width as usize * film.height as usize;
-        let mut state = Self {
-            width: film.width,
-            height: film.height,
+    /// A `width` × `height` film of no samples, to hold sample indices `ranges` of the
+    /// `requested` ones made as `identity` says once they are added.
+    pub fn empty(
+        width: u32,
+        height: u32,
+        identity: FilmIdentity,
+        ranges: Vec<Range<u32>>,
+        requested: Vec<Range<u32>>,
+    ) -> Self {
+        let n = width as usize * height as usize;
+        Self {
+            width,
+            height,
             sum: vec![[ExactSum::default(); 3]; n],
             sum_sq: vec![[0.0; 3]; n],
             count: vec![0; n],
-            dropped: film.dropped(),
+            dropped: 0,
             identity,
             ranges,
+            requested,
             git_revision: env!("WAVEPATH_GIT_REVISION").to_string(),
-        };
+        }
+    }
+
+    /// The state of `film`, which holds sample indices `ranges` of the `requested` ones,
+    /// made as `identity` says.
+    pub fn of_film(
+        film: &Film,
+        identity: FilmIdentity,
+        ranges: Vec<Range<u32>>,
+        requested: Vec<Range<u32>>,
+    ) -> Self {
+        let mut state = Self::empty(film.width, film.height, identity, ranges, requested);
+        state.dropped = film.dropped();
         for tile in &film.tiles {
             for (i, p) in row_major(&tile.tile, film.width) {
                 state.sum[p] = tile.sum[i];
@@ -145,32 +170,6 @@ impl FilmState {
             }
         }
         state
-    }
-
-    /// Puts the state's sums into `film` (whose tiles may have any size), replacing what it
-    /// held. The film must have the state's resolution.
-    pub fn load_into(&self, film: &mut Film) -> Result<()> {
-        if (film.width, film.height) != (self.width, self.height) {
-            bail!(
-                "the film is {}x{} but this render is {}x{}",
-                self.width,
-                self.height,
-                film.width,
-                film.height
-            );
-        }
-        let mut dropped_left = self.dropped;
-        for tile in &mut film.tiles {
-            *tile = FilmTile::new(tile.tile, tile.odd.is_some());
-            for (i, p) in row_major(&tile.tile, self.width) {
-                tile.sum[i] = self.sum[p];
-                tile.sum_sq[i] = self.sum_sq[p];
-                tile.count[i] = self.count[p];
-            }
-            // The count of dropped samples is kept for the whole film; any tile may hold it.
-            tile.dropped = std::mem::take(&mut dropped_left);
-        }
-        Ok(())
     }
 
     /// Samples per pixel the film holds (NaN or infinite ones included).
@@ -206,6 +205,7 @@ impl FilmState {
         FilmRecord {
             identity: &self.identity,
             ranges: &self.ranges,
+            requested: &self.requested,
             dropped: self.dropped,
             git_revision: &self.git_revision,
         }
@@ -225,89 +225,38 @@ impl FilmState {
 
     /// Reads a file [`Self::write`] wrote, checking its checksum.
     pub fn read(path: &Path) -> Result<Self> {
-        let not_a_film = || format!("{} is not a wavepath film", path.display());
-        // The file's bytes go before the state is assembled: at 1920×1080 they are 85 MB.
-        let layer = {
-            let bytes =
-                std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-            decode(&bytes).with_context(not_a_film)?
-        };
-        Self::from_layer(&layer).with_context(not_a_film)
+        let mut pixels = Vec::new();
+        let header = read_rows(path, |_, row| {
+            pixels.extend_from_slice(row);
+            Ok(())
+        })?;
+        Ok(Self::of_header(header, pixels))
     }
 
     /// Parses an EXR file's bytes ([`Self::read`] without the file).
     pub fn from_exr_bytes(bytes: &[u8]) -> Result<Self> {
-        Self::from_layer(&decode(bytes)?)
+        let mut pixels = Vec::new();
+        let header = read_rows_from(Cursor::new(bytes), |_, row| {
+            pixels.extend_from_slice(row);
+            Ok(())
+        })?;
+        Ok(Self::of_header(header, pixels))
     }
 
-    /// The state a decoded file holds, checked against its checksum.
-    fn from_layer(layer: &Layer<AnyChannels<FlatSamples>>) -> Result<Self> {
-        let (width, height) = (layer.size.width(), layer.size.height());
-        let n = width * height;
-        let channels: HashMap<String, &FlatSamples> = layer
-            .channel_data
-            .list
-            .iter()
-            .map(|c| (c.name.to_string(), &c.sample_data))
-            .collect();
-        let u32s = |name: &str| -> Result<&Vec<u32>> {
-            match channels.get(name) {
-                Some(FlatSamples::U32(v)) if v.len() == n => Ok(v),
-                Some(_) => bail!("channel {name} is not {n} u32 samples"),
-                None => bail!("no channel {name}: not written by wavepath's render or merge"),
-            }
-        };
-        let header = match layer.attributes.other.get(&Text::from(HEADER_ATTRIBUTE)) {
-            Some(AttributeValue::Text(t)) => t.to_string(),
-            _ => bail!("no text attribute `{HEADER_ATTRIBUTE}`: not written by wavepath"),
-        };
-        let text = |name: &str| -> Result<String> {
-            header
-                .lines()
-                .find_map(|line| line.strip_prefix(name)?.strip_prefix('='))
-                .map(str::to_string)
-                .ok_or_else(|| anyhow!("the `{HEADER_ATTRIBUTE}` attribute has no {name}="))
-        };
-        let mut sum = vec![[ExactSum::default(); 3]; n];
-        let mut sum_sq = vec![[0.0f64; 3]; n];
-        for (c, name) in CHANNELS.iter().enumerate() {
-            let words: Vec<&Vec<u32>> = (0..ExactSum::WORDS)
-                .map(|w| u32s(&format!("{PREFIX}sum.{name}.{w:02}")))
-                .collect::<Result<_>>()?;
-            let lo = u32s(&format!("{PREFIX}sum2.{name}.lo"))?;
-            let hi = u32s(&format!("{PREFIX}sum2.{name}.hi"))?;
-            for p in 0..n {
-                sum[p][c] = ExactSum::from_words(std::array::from_fn(|w| words[w][p]));
-                sum_sq[p][c] = f64::from_bits(u64::from(lo[p]) | (u64::from(hi[p]) << 32));
-            }
+    /// The state of a file whose header is `header` and whose pixels, row-major, `pixels`.
+    fn of_header(header: FilmHeader, pixels: Vec<StoredPixel>) -> Self {
+        Self {
+            width: header.width,
+            height: header.height,
+            sum: pixels.iter().map(|p| p.sum).collect(),
+            sum_sq: pixels.iter().map(|p| p.sum_sq).collect(),
+            count: pixels.iter().map(|p| p.count).collect(),
+            dropped: header.dropped,
+            identity: header.identity,
+            ranges: header.ranges,
+            requested: header.requested,
+            git_revision: header.git_revision,
         }
-        let count = u32s("count")?.clone();
-        let template = FilmIdentity::new("", &Default::default(), Default::default(), false, false);
-        let identity = FilmIdentity {
-            fields: template
-                .fields
-                .iter()
-                .map(|(name, _)| Ok((*name, text(name)?)))
-                .collect::<Result<_>>()?,
-        };
-        let state = Self {
-            width: u32::try_from(width).context("width")?,
-            height: u32::try_from(height).context("height")?,
-            sum,
-            sum_sq,
-            count,
-            dropped: text("dropped")?
-                .parse()
-                .context("attribute wavepath.dropped is not a count")?,
-            identity,
-            ranges: parse_ranges(&text("sample_ranges")?)?,
-            git_revision: text("git_revision")?,
-        };
-        let recorded = text("checksum")?;
-        if checksum(&state, &state.record()) != recorded {
-            bail!("its checksum does not match its contents: the file is corrupted");
-        }
-        Ok(state)
     }
 }
 
@@ -330,36 +279,47 @@ impl PixelSums for FilmState {
     }
 }
 
-/// Writes `film`, which holds sample indices `ranges` made as `identity` says, to `path`
-/// atomically: the same bytes as [`FilmState::of_film`] then [`FilmState::write`], without
-/// the row-major copy of the film that would take.
+impl PixelSumsMut for FilmState {
+    fn update_row(
+        &mut self,
+        y: u32,
+        mut update: impl FnMut(u32, &mut [ExactSum; 3], &mut [f64; 3], &mut u32),
+    ) {
+        let start = y as usize * self.width as usize;
+        for x in 0..self.width {
+            let p = start + x as usize;
+            update(x, &mut self.sum[p], &mut self.sum_sq[p], &mut self.count[p]);
+        }
+    }
+}
+
+/// Writes `film`, which holds sample indices `ranges` of the `requested` ones, made as
+/// `identity` says, to `path` atomically: the same bytes as [`FilmState::of_film`] then
+/// [`FilmState::write`], without the row-major copy of the film that would take.
 pub fn write_film(
     film: &Film,
     identity: &FilmIdentity,
     ranges: &[Range<u32>],
+    requested: &[Range<u32>],
     path: &Path,
 ) -> Result<()> {
     let record = FilmRecord {
         identity,
         ranges,
+        requested,
         dropped: film.dropped(),
         git_revision: env!("WAVEPATH_GIT_REVISION"),
     };
     write_atomically_by(path, |file| encode(film, &record, file))
 }
 
-/// The layer of an EXR file's bytes.
-fn decode(bytes: &[u8]) -> Result<Layer<AnyChannels<FlatSamples>>> {
-    crate::image::decode_exr_layer(bytes)
-        .context("cannot decode the EXR image (truncated or corrupted?)")
-}
-
 /// What a film file records beside its pixels.
-struct FilmRecord<'a> {
-    identity: &'a FilmIdentity,
-    ranges: &'a [Range<u32>],
-    dropped: u64,
-    git_revision: &'a str,
+pub(crate) struct FilmRecord<'a> {
+    pub(crate) identity: &'a FilmIdentity,
+    pub(crate) ranges: &'a [Range<u32>],
+    pub(crate) requested: &'a [Range<u32>],
+    pub(crate) dropped: u64,
+    pub(crate) git_revision: &'a str,
 }
 
 impl FilmRecord<'_> {
@@ -370,36 +330,84 @@ impl FilmRecord<'_> {
 }
 
 /// SHA-256 of a film's state (sizes, sums in row-major order, counts, dropped, ranges,
-/// identity), in hex.
+/// identity, and the requested ranges where they differ from those held), in hex.
 fn checksum(pixels: &impl PixelSums, record: &FilmRecord<'_>) -> String {
-    let mut h = Sha256::new();
-    h.update(pixels.width().to_le_bytes());
-    h.update(pixels.height().to_le_bytes());
-    // A row's bytes are gathered and hashed at once: the same bytes as one update per
-    // word, with fewer calls.
-    let mut row = Vec::new();
+    let mut checksum = Checksum::new(pixels.width(), pixels.height());
     for y in 0..pixels.height() {
-        row.clear();
         pixels.for_each_in_row(y, 0, pixels.width(), |p| {
-            for c in 0..3 {
-                for w in p.sum[c].to_words() {
-                    row.extend_from_slice(&w.to_le_bytes());
-                }
-                row.extend_from_slice(&p.sum_sq[c].to_bits().to_le_bytes());
-            }
-            row.extend_from_slice(&p.count.to_le_bytes());
+            checksum.pixel(p.sum, p.sum_sq, p.count);
         });
-        h.update(&row);
+        checksum.end_row();
     }
-    h.update(record.dropped.to_le_bytes());
-    h.update(format_ranges(record.ranges).as_bytes());
-    for (name, value) in &record.identity.fields {
-        h.update(name.as_bytes());
-        h.update([0]);
-        h.update(value.as_bytes());
-        h.update([0]);
+    checksum.finish(record)
+}
+
+/// The film's checksum computed row by row, as the writer produces rows and as the
+/// reader ([`crate::film::reading`]) decodes them.
+pub(crate) struct Checksum {
+    hash: Sha256,
+    /// A row's bytes, gathered and hashed at once: the same bytes as one update per word,
+    /// with fewer calls.
+    row: Vec<u8>,
+}
+
+impl Checksum {
+    /// The checksum of a `width` × `height` film, before its first row.
+    pub(crate) fn new(width: u32, height: u32) -> Self {
+        let mut hash = Sha256::new();
+        hash.update(width.to_le_bytes());
+        hash.update(height.to_le_bytes());
+        Self {
+            hash,
+            row: Vec::new(),
+        }
     }
-    hex(&h.finalize())
+
+    /// Adds the next pixel of the current row.
+    pub(crate) fn pixel(&mut self, sum: &[ExactSum; 3], sum_sq: &[f64; 3], count: u32) {
+        for c in 0..3 {
+            for w in sum[c].to_words() {
+                self.row.extend_from_slice(&w.to_le_bytes());
+            }
+            self.row
+                .extend_from_slice(&sum_sq[c].to_bits().to_le_bytes());
+        }
+        self.row.extend_from_slice(&count.to_le_bytes());
+    }
+
+    /// Ends the current row.
+    pub(crate) fn end_row(&mut self) {
+        self.hash.update(&self.row);
+        self.row.clear();
+    }
+
+    /// Adds a whole row.
+    pub(crate) fn row(&mut self, row: &[StoredPixel]) {
+        for p in row {
+            self.pixel(&p.sum, &p.sum_sq, p.count);
+        }
+        self.end_row();
+    }
+
+    /// The digest, after the last row, of the film with `record`.
+    pub(crate) fn finish(mut self, record: &FilmRecord<'_>) -> String {
+        let h = &mut self.hash;
+        h.update(record.dropped.to_le_bytes());
+        h.update(format_ranges(record.ranges).as_bytes());
+        for (name, value) in &record.identity.fields {
+            h.update(name.as_bytes());
+            h.update([0]);
+            h.update(value.as_bytes());
+            h.update([0]);
+        }
+        // Only where they differ, so that the files of finished renders written before the
+        // requested ranges were recorded keep their checksums.
+        if record.requested != record.ranges {
+            h.update(b"requested_ranges\0");
+            h.update(format_ranges(record.requested).as_bytes());
+        }
+        hex(&self.hash.finalize())
+    }
 }
 
 /// How the blocks are compressed and laid out: run-length coded scan lines, in increasing
@@ -427,8 +435,8 @@ const HEADER_SEARCH_BYTES: u64 = 1 << 20;
 /// scan line by scan line as the encoder asks for them ([`LazyChannel`]). The checksum is
 /// computed beside it meanwhile (`rayon::join`) and written into the header afterwards: on a
 /// CPU without SHA instructions it took about as long as the rest of a 1080p file's write,
-/// and beside it the whole command ran 0.93× as long on two cores (BENCHMARKS.md, "Session
-/// 22"). The bytes are those of a file whose header had the checksum from the start.
+/// and beside it the whole command ran 0.93× as long on two cores (BENCHMARKS.md, "Writing
+/// the EXR and PNG"). The bytes are those of a file whose header had the checksum from the start.
 fn encode(
     pixels: &impl PixelSums,
     record: &FilmRecord<'_>,
@@ -498,6 +506,7 @@ fn encode_with_placeholder(
     let mut lines: Vec<(&str, String)> = record.identity.fields.clone();
     lines.extend([
         ("sample_ranges", format_ranges(record.ranges)),
+        ("requested_ranges", format_ranges(record.requested)),
         ("spp", record.spp().to_string()),
         ("dropped", record.dropped.to_string()),
         ("git_revision", record.git_revision.to_string()),
@@ -610,8 +619,8 @@ mod tests {
         let ranges: Vec<Range<u32>> = std::iter::once(3..9).collect();
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("film.exr");
-        write_film(&film, &identity, &ranges, &path).expect("writes");
-        let state = FilmState::of_film(&film, identity, ranges.clone());
+        write_film(&film, &identity, &ranges, &ranges, &path).expect("writes");
+        let state = FilmState::of_film(&film, identity, ranges.clone(), ranges.clone());
         assert_eq!(
             std::fs::read(&path).expect("reads"),
             state.to_exr_bytes().expect("encodes"),
@@ -626,7 +635,8 @@ mod tests {
     fn the_checksum_computed_beside_the_encoding_lands_in_the_header() {
         let film = ragged_film();
         let identity = plain_identity();
-        let state = FilmState::of_film(&film, identity, std::iter::once(0..4).collect());
+        let held: Vec<Range<u32>> = std::iter::once(0..4).collect();
+        let state = FilmState::of_film(&film, identity, held.clone(), held);
         let bytes = state.to_exr_bytes().expect("encodes");
         let line = format!("\nchecksum={}\n", checksum(&state, &state.record()));
         let found = bytes.windows(line.len()).filter(|w| *w == line.as_bytes());

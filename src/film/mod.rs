@@ -3,6 +3,7 @@
 pub mod channels;
 pub mod file;
 pub mod pixel_sums;
+pub mod reading;
 
 use crate::compare::REL_MSE_EPSILON;
 use crate::image::Image;

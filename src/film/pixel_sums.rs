@@ -83,6 +83,38 @@ impl PixelSums for Film {
     }
 }
 
+/// A film's per-pixel sums, changed row by row: how a file's rows are put into the
+/// render's tiles (resuming) or added to a merged film, one row at a time.
+pub trait PixelSumsMut: PixelSums {
+    /// Calls `update(x, sum, sum_sq, count)` with each pixel of row `y` (inside the film),
+    /// in order.
+    fn update_row(
+        &mut self,
+        y: u32,
+        update: impl FnMut(u32, &mut [ExactSum; 3], &mut [f64; 3], &mut u32),
+    );
+}
+
+impl PixelSumsMut for Film {
+    fn update_row(
+        &mut self,
+        y: u32,
+        mut update: impl FnMut(u32, &mut [ExactSum; 3], &mut [f64; 3], &mut u32),
+    ) {
+        let mut x = 0;
+        while x < self.width {
+            let tile = self.tile_at_mut(x, y);
+            let (tx0, width) = (tile.tile.x0, tile.tile.width);
+            let row_start = ((y - tile.tile.y0) * width) as usize;
+            for i in row_start..row_start + width as usize {
+                update(x, &mut tile.sum[i], &mut tile.sum_sq[i], &mut tile.count[i]);
+                x += 1;
+            }
+            debug_assert_eq!(x, tx0 + width);
+        }
+    }
+}
+
 impl Film {
     /// The tile holding pixel (`x`, `y`): the film's tiles are the grid
     /// [`wavepath_stages::film::tile::tiles`] cuts, row by row, so it follows from the coordinates.
@@ -95,6 +127,13 @@ impl Film {
                 && (tile.tile.y0..tile.tile.y0 + tile.tile.height).contains(&y)
         );
         tile
+    }
+
+    /// [`Self::tile_at`], to change.
+    fn tile_at_mut(&mut self, x: u32, y: u32) -> &mut FilmTile {
+        let side = self.tile_side();
+        let tiles_per_row = self.width.div_ceil(side);
+        &mut self.tiles[((y / side) * tiles_per_row + x / side) as usize]
     }
 }
 
