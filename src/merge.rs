@@ -37,6 +37,7 @@ pub fn merge(parts: &[(PathBuf, FilmHeader)], leniency: Leniency) -> Result<Film
     let mut order: Vec<usize> = (0..parts.len()).collect();
     order.sort_by_key(|&i| parts[i].1.ranges.first().map(|r| r.start));
     let first = &parts[order[0]].1;
+    crate::prepare::film_fits(first.width, first.height)?;
     let held = parts
         .iter()
         .flat_map(|(_, part)| part.ranges.iter().cloned());

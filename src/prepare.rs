@@ -4,7 +4,7 @@
 use crate::pipeline::{MEGAKERNEL_NEEDS_BVH8, PipelineKind, RenderSettings};
 use crate::scene::hash::Hashing;
 use crate::scene::{self, Scene};
-use crate::sys::memory::available_memory_bytes;
+use crate::sys::memory::check_fits;
 use anyhow::{Context, Result, anyhow, bail};
 use std::path::Path;
 use std::time::Instant;
@@ -74,8 +74,10 @@ pub struct Prepared {
 const OUTPUT_BYTES_PER_PIXEL: u64 = 40;
 
 /// Refuses a resolution whose film could not be allocated: more pixels than a `u32` counts
-/// (the stages index pixels with one), or more memory than the machine has available.
-fn film_fits(width: u32, height: u32) -> Result<()> {
+/// (the stages index pixels with one), or more memory than this process may take
+/// ([`check_fits`]: the machine's, its cgroup's or its address space's limit). A merge
+/// holds one film too, and is checked the same way.
+pub fn film_fits(width: u32, height: u32) -> Result<()> {
     let pixels = u64::from(width) * u64::from(height);
     if pixels > u64::from(u32::MAX) {
         bail!(
@@ -84,18 +86,10 @@ fn film_fits(width: u32, height: u32) -> Result<()> {
         );
     }
     let per_pixel = FilmTile::BYTES_PER_PIXEL as u64 + OUTPUT_BYTES_PER_PIXEL;
-    if let Some(available) = available_memory_bytes()
-        && pixels * per_pixel > available
-    {
-        let gib = |b: u64| b as f64 / f64::from(1u32 << 30);
-        bail!(
-            "a {width}x{height} render needs about {:.1} GiB ({per_pixel} bytes per pixel), \
-             more than the {:.1} GiB of memory available",
-            gib(pixels * per_pixel),
-            gib(available)
-        );
-    }
-    Ok(())
+    check_fits(
+        &format!("a {width}x{height} film ({per_pixel} bytes per pixel)"),
+        pixels * per_pixel,
+    )
 }
 
 /// Loads `path`, applies `overrides`, builds the world. `warn` hears each non-fatal problem

@@ -226,6 +226,28 @@ fn resolutions_too_large_for_memory_are_refused() {
     );
 }
 
+/// Under an address-space limit (`ulimit -v`, as some batch systems set), a film that does
+/// not fit it is refused with an error naming the limit, not an aborted allocation; the
+/// same film fits the machine's memory, so only the limit can refuse it.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_film_larger_than_the_address_space_limit_is_refused_naming_it() {
+    let case = Case::new(&[]);
+    // 8192² pixels at about 188 bytes each: 11.8 GiB against a 3 GiB limit.
+    let command = format!(
+        "ulimit -v {}; exec '{}' render scene.toml --width 8192 --height 8192 --out o.exr",
+        3 << 20,
+        env!("CARGO_BIN_EXE_wavepath")
+    );
+    let o = Command::new("sh")
+        .arg("-c")
+        .arg(command)
+        .current_dir(case.path("."))
+        .output()
+        .expect("sh runs");
+    assert_clean_error(&o, &["8192x8192", "GiB", "ulimit -v"]);
+}
+
 /// Outputs are EXR files: a name without `.exr` is refused rather than written (with
 /// `--out image.png` the preview, named by swapping the extension, overwrote the EXR).
 #[test]
