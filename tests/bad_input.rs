@@ -108,19 +108,23 @@ fn missing_obj_file() {
     );
 }
 
+/// tobj says what it could not parse but not where; the error names the line.
 #[test]
 fn obj_parse_error() {
-    let case = Case::new(&[("scene.obj", Some("v 1 2 banana\nf 1 2 3\n"))]);
+    let case = Case::new(&[("scene.obj", Some("v 0 0 0\nv 1 2 banana\nf 1 2 3\n"))]);
     assert_clean_error(
         &case.render("scene.toml", &[]),
-        &["scene.obj", "parse error"],
+        &["scene.obj:2:", "parse error"],
     );
 }
 
 #[test]
 fn face_index_out_of_range() {
     let case = Case::new(&[("scene.obj", Some("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"))]);
-    assert_clean_error(&case.render("scene.toml", &[]), &["scene.obj", "out of"]);
+    assert_clean_error(
+        &case.render("scene.toml", &[]),
+        &["scene.obj:4:", "out of"],
+    );
 }
 
 #[test]

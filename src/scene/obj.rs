@@ -42,7 +42,9 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
     let mtl_missing: RefCell<Option<PathBuf>> = RefCell::new(None);
     let mtl_read: RefCell<Option<PathBuf>> = RefCell::new(None);
     let mtl_warnings: RefCell<Vec<String>> = RefCell::new(Vec::new());
-    let statements = super::statements::scan_obj(path, &String::from_utf8_lossy(&text));
+    // Borrowed where the file is UTF-8 (tobj reads the same bytes): no copy of a big mesh.
+    let text_for_errors = String::from_utf8_lossy(&text);
+    let statements = super::statements::scan_obj(path, &text_for_errors);
     let options = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
@@ -50,25 +52,31 @@ pub fn load(path: &Path, material_offset: u32, texture_offset: u32) -> Result<Ob
         ..Default::default()
     };
 
-    let (models, materials) = tobj::load_obj_buf(&mut Cursor::new(text), &options, |mtl_name| {
-        let mtl_path = dir.join(mtl_name);
-        let Ok(mtl_text) = std::fs::read_to_string(&mtl_path) else {
-            *mtl_missing.borrow_mut() = Some(mtl_path);
-            return Err(tobj::LoadError::OpenFileFailed);
-        };
-        *mtl_read.borrow_mut() = Some(mtl_path.clone());
-        mtl_warnings
-            .borrow_mut()
-            .extend(super::statements::scan_mtl(&mtl_path, &mtl_text));
-        if let Some(problem) = mtl::first_problem(&mtl_text) {
-            *mtl_problem.borrow_mut() = Some(format!("{}: {problem}", mtl_path.display()));
-            return Err(tobj::LoadError::MaterialParseError);
-        }
-        tobj::load_mtl_buf(&mut Cursor::new(mtl_text)).inspect_err(|e| {
-            *mtl_problem.borrow_mut() = Some(format!("{}: {e}", mtl_path.display()));
+    let (models, materials) =
+        tobj::load_obj_buf(&mut Cursor::new(&text[..]), &options, |mtl_name| {
+            let mtl_path = dir.join(mtl_name);
+            let Ok(mtl_text) = std::fs::read_to_string(&mtl_path) else {
+                *mtl_missing.borrow_mut() = Some(mtl_path);
+                return Err(tobj::LoadError::OpenFileFailed);
+            };
+            *mtl_read.borrow_mut() = Some(mtl_path.clone());
+            mtl_warnings
+                .borrow_mut()
+                .extend(super::statements::scan_mtl(&mtl_path, &mtl_text));
+            if let Some(problem) = mtl::first_problem(&mtl_text) {
+                *mtl_problem.borrow_mut() = Some(format!("{}: {problem}", mtl_path.display()));
+                return Err(tobj::LoadError::MaterialParseError);
+            }
+            tobj::load_mtl_buf(&mut Cursor::new(mtl_text)).inspect_err(|e| {
+                *mtl_problem.borrow_mut() = Some(format!("{}: {e}", mtl_path.display()));
+            })
         })
-    })
-    .map_err(|e| anyhow!("{}: OBJ parse error: {e}", path.display()))?;
+        .map_err(
+            |e| match super::statements::obj_error_line(&text_for_errors, &e) {
+                Some(line) => anyhow!("{}:{line}: OBJ parse error: {e}", path.display()),
+                None => anyhow!("{}: OBJ parse error: {e}", path.display()),
+            },
+        )?;
 
     if let Some(problem) = mtl_problem.into_inner() {
         bail!("malformed MTL file {problem}");

@@ -153,6 +153,93 @@ pub fn scan_mtl(path: &Path, text: &str) -> Vec<String> {
     warnings.finish()
 }
 
+/// The line of the OBJ `text` that made tobj fail with `error`, found by tobj's own rules
+/// for the statement kind the error is about (tobj says what failed, not where), or `None`
+/// when no line breaks them.
+pub fn obj_error_line(text: &str, error: &tobj::LoadError) -> Option<usize> {
+    use tobj::LoadError::*;
+    // Positions, texture coordinates and normals in the whole file, for indices.
+    let totals = text.lines().fold([0usize; 3], |mut totals, line| {
+        match line.split_whitespace().next() {
+            Some("v") => totals[0] += 1,
+            Some("vt") => totals[1] += 1,
+            Some("vn") => totals[2] += 1,
+            _ => {}
+        }
+        totals
+    });
+    let mut counts = [0usize; 3];
+    for (index, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let key = words.next();
+        let values: Vec<&str> = words.collect();
+        let floats = |n: usize| {
+            values
+                .iter()
+                .take(n)
+                .filter(|w| w.parse::<f32>().is_ok())
+                .count()
+                == n
+        };
+        let broken = match (key, error) {
+            (Some("v"), PositionParseError) => {
+                !floats(3) || (values.len() == 4 && values[3].parse::<f32>().is_err())
+            }
+            (Some("v"), ScalingByZeroError) => {
+                values.len() == 4 && values[3].parse::<f32>() == Ok(0.0)
+            }
+            (Some("v"), ColorParseError) => values.len() == 5 || values.len() > 6,
+            (Some("vt"), TexcoordParseError) => !floats(2),
+            (Some("vn"), NormalParseError) => !floats(3),
+            (Some("f" | "l"), FaceParseError) => {
+                values.iter().any(|v| face_vertex(v, counts).is_none())
+            }
+            (Some("f" | "l"), FaceVertexOutOfBounds) => out_of(&values, counts, totals, 0),
+            (Some("f" | "l"), FaceTexCoordOutOfBounds) => out_of(&values, counts, totals, 1),
+            (Some("f" | "l"), FaceNormalOutOfBounds) => out_of(&values, counts, totals, 2),
+            _ => false,
+        };
+        if broken {
+            return Some(index + 1);
+        }
+        match key {
+            Some("v") => counts[0] += 1,
+            Some("vt") => counts[1] += 1,
+            Some("vn") => counts[2] += 1,
+            _ => {}
+        }
+    }
+    None
+}
+
+/// A face vertex `v`, `v/t`, `v//n` or `v/t/n` as tobj resolves it with `counts` of each
+/// attribute read so far: each index from 0, or `None` for an absent one; `None` overall
+/// where tobj refuses it.
+fn face_vertex(word: &str, counts: [usize; 3]) -> Option<[Option<isize>; 3]> {
+    let mut indices = [None; 3];
+    for (slot, part) in word.split('/').enumerate() {
+        if part.is_empty() {
+            continue;
+        }
+        let x: isize = part.parse().ok()?;
+        *indices.get_mut(slot)? = Some(if x < 0 {
+            counts[slot] as isize + x
+        } else {
+            x - 1
+        });
+    }
+    Some(indices)
+}
+
+/// Whether a face's `values` index attribute `slot` outside the file's `totals`.
+fn out_of(values: &[&str], counts: [usize; 3], totals: [usize; 3], slot: usize) -> bool {
+    values.iter().any(|word| {
+        face_vertex(word, counts)
+            .and_then(|indices| indices[slot])
+            .is_some_and(|i| i < 0 || i as usize >= totals[slot])
+    })
+}
+
 /// A file's warnings, capped at [`MOST_WARNINGS`] with a count of the rest.
 struct Warnings<'a> {
     path: &'a Path,
@@ -216,5 +303,23 @@ mod tests {
         let capped = scan_mtl(Path::new("x.mtl"), &many);
         assert_eq!(capped.len(), MOST_WARNINGS + 1);
         assert!(capped[MOST_WARNINGS].contains("15 more"), "{capped:?}");
+    }
+
+    #[test]
+    fn the_line_tobj_failed_on_is_found() {
+        use tobj::LoadError::*;
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nv 1 x 0\nvt 1\nf 1 2 q\nf 1 2 9\nf 1/5 2 3\nf -9 1 2\n";
+        assert_eq!(obj_error_line(text, &PositionParseError), Some(6));
+        assert_eq!(obj_error_line(text, &TexcoordParseError), Some(7));
+        assert_eq!(obj_error_line(text, &FaceParseError), Some(8));
+        assert_eq!(obj_error_line(text, &FaceVertexOutOfBounds), Some(9));
+        assert_eq!(obj_error_line(text, &FaceTexCoordOutOfBounds), Some(10));
+        assert_eq!(obj_error_line("v 0 0 0 0\n", &ScalingByZeroError), Some(1));
+        assert_eq!(obj_error_line("v 0 0 0 1 1\n", &ColorParseError), Some(1));
+        assert_eq!(
+            obj_error_line("v 0 0 0\nf -2 1 1\n", &FaceVertexOutOfBounds),
+            Some(2)
+        );
+        assert_eq!(obj_error_line(text, &NormalParseError), None);
     }
 }
