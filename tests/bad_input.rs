@@ -121,10 +121,7 @@ fn obj_parse_error() {
 #[test]
 fn face_index_out_of_range() {
     let case = Case::new(&[("scene.obj", Some("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"))]);
-    assert_clean_error(
-        &case.render("scene.toml", &[]),
-        &["scene.obj:4:", "out of"],
-    );
+    assert_clean_error(&case.render("scene.toml", &[]), &["scene.obj:4:", "out of"]);
 }
 
 #[test]

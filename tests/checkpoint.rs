@@ -230,11 +230,16 @@ fn sigterm_stops_cleanly_with_an_image_and_a_checkpoint_that_resumes() {
 }
 
 /// Signals as supervisors send them: GNU `timeout` sends SIGTERM to the process and then
-/// to its group, a user presses Ctrl-C and then asks the scheduler to cancel. However many
-/// stop requests arrive, the render writes its image and its checkpoint, and the two agree.
+/// to its group, a user presses Ctrl-C and then asks the scheduler to cancel, a terminal
+/// closes (SIGHUP). However many stop requests arrive, the render writes its image and its
+/// checkpoint, and the two agree.
 #[test]
 fn repeated_stop_signals_still_leave_the_image_and_the_checkpoint() {
-    for (name, signals) in [("TERM twice", "TERM TERM"), ("INT then TERM", "INT TERM")] {
+    for (name, signals) in [
+        ("TERM twice", "TERM TERM"),
+        ("INT then TERM", "INT TERM"),
+        ("HUP", "HUP"),
+    ] {
         let dir = tempfile::tempdir().expect("tempdir");
         let (out, ck) = (dir.path().join("out.exr"), dir.path().join("ck.exr"));
         let args = checkpointed_args(&out, ck.to_str().expect("utf-8"), SPP);
@@ -532,4 +537,25 @@ fn a_stopped_shard_is_refused_by_merge_until_it_is_resumed() {
     let merged = FilmState::read(&dir.path().join("m.exr")).expect("reads");
     assert_eq!(merged.ranges, vec![0..8200]);
     assert_eq!(merged.requested, vec![0..8200]);
+}
+
+/// A render whose stderr and stdout are pipes closed before it ends (`wavepath render …
+/// 2>&1 | head -1`) still finishes, writes its image and exits 0: what it says at the end
+/// is dropped, not a panic.
+#[test]
+fn a_closed_stderr_does_not_fail_a_finished_render() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out.exr");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wavepath"))
+        .args(render_args(&out, &["--spp", "64"]))
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    let status = child.wait().expect("ends");
+    assert_eq!(status.code(), Some(0));
+    assert_eq!(held_end(&FilmState::read(&out).expect("the image")), 64);
 }

@@ -7,6 +7,7 @@ use super::common::{
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -364,9 +365,12 @@ fn write_profile(args: &RenderArgs, job: &Job, run: &CheckpointedRender) -> Resu
         settings.specialize,
     );
     if args.profile {
-        eprint!("{}", output.profile.table(output.seconds, settings.threads));
+        say(format_args!(
+            "{}",
+            output.profile.table(output.seconds, settings.threads)
+        ));
         for l in &left_out {
-            eprintln!("  left out: {}: {}", l.stage, l.reason);
+            say(format_args!("  left out: {}: {}\n", l.stage, l.reason));
         }
     }
     if let Some(path) = &args.stats {
@@ -510,8 +514,8 @@ fn report(args: &RenderArgs, job: &Job, run: &CheckpointedRender, written: &Writ
     let summary =
         serde_json::to_string(&summary(args, job, run, written)?).context("summary JSON")?;
     if run.stopped {
-        eprintln!(
-            "stopped by a signal after sample index {} of {}..{} ({} spp); the image holds what was rendered{}",
+        say(format_args!(
+            "stopped by a signal after sample index {} of {}..{} ({} spp); the image holds what was rendered{}\n",
             run.held.end,
             settings.first_sample,
             settings.first_sample + settings.spp,
@@ -523,10 +527,10 @@ fn report(args: &RenderArgs, job: &Job, run: &CheckpointedRender, written: &Writ
                 ),
                 None => String::new(),
             }
-        );
+        ));
     }
-    eprintln!(
-        "rendered {} ({}x{}, {} spp, {}) in {:.2} s: {:.2} Mpaths/s, {:.2} Mrays/s -> {}, {}",
+    say(format_args!(
+        "rendered {} ({}x{}, {} spp, {}) in {:.2} s: {:.2} Mpaths/s, {:.2} Mrays/s -> {}, {}\n",
         args.scene.display(),
         prepared.world.camera.width(),
         prepared.world.camera.height(),
@@ -537,12 +541,21 @@ fn report(args: &RenderArgs, job: &Job, run: &CheckpointedRender, written: &Writ
         output.profile.rays() as f64 / output.seconds * 1e-6,
         job.out.display(),
         written.png.display()
-    );
-    println!("{summary}");
+    ));
+    // As `say`: the files are written; a closed stdout must not make the render fail.
+    let _ = writeln!(std::io::stdout(), "{summary}");
     Ok(())
 }
 
-/// A flag that SIGINT or SIGTERM raises, so that the render stops after its current pass and
+/// Writes `text` to stderr, ignoring a failure: what is said after the image is written
+/// (the summary, the profile) must not turn a finished render into a failed one when
+/// stderr is a pipe that was closed (`wavepath render … 2>&1 | head`), where `eprintln!`
+/// would panic.
+fn say(text: std::fmt::Arguments<'_>) {
+    let _ = std::io::stderr().write_fmt(text);
+}
+
+/// A flag that SIGINT, SIGTERM or SIGHUP raises, so that the render stops after its current pass and
 /// writes what it has. Every further SIGINT or SIGTERM only raises it again: supervisors
 /// such as GNU `timeout` send SIGTERM to the process and then to its group, and a second
 /// signal that ended the process at once lost everything since the last checkpoint. To end
@@ -550,9 +563,11 @@ fn report(args: &RenderArgs, job: &Job, run: &CheckpointedRender, written: &Writ
 /// file-size limit reached) is caught too, so that a write over the limit fails with an
 /// error the render reports instead of killing it.
 fn stop_on_signals() -> Result<Arc<AtomicBool>> {
-    use signal_hook::consts::{SIGINT, SIGTERM, SIGXFSZ};
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGXFSZ};
     let stop = Arc::new(AtomicBool::new(false));
-    for signal in [SIGINT, SIGTERM] {
+    // SIGHUP too: a closed terminal or a dropped SSH session stops the render as Ctrl-C
+    // does, with its image and checkpoint, instead of killing it.
+    for signal in [SIGINT, SIGTERM, SIGHUP] {
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .context("cannot install the signal handlers")?;
     }
