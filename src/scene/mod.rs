@@ -3,6 +3,7 @@
 
 pub mod file;
 pub mod hash;
+pub mod mitsuba;
 pub mod mtl;
 pub mod obj;
 pub mod statements;
