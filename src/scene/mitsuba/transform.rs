@@ -81,11 +81,7 @@ fn look_at(op: &Element) -> Result<DMat4> {
 /// A row-major matrix of 16 values, or of 9 (a linear map).
 fn matrix(op: &Element) -> Result<DMat4> {
     let at = &op.at;
-    let values: Vec<f64> = (op.required("value")?)
-        .split(|c: char| c.is_whitespace() || c == ',')
-        .filter(|t| !t.is_empty())
-        .map(|t| number(t, at))
-        .collect::<Result<_>>()?;
+    let values = numbers(op.required("value")?, at)?;
     match values.len() {
         16 => Ok(DMat4::from_cols_array(&values.try_into().unwrap_or([0.0; 16])).transpose()),
         9 => {
@@ -98,15 +94,18 @@ fn matrix(op: &Element) -> Result<DMat4> {
 
 /// Three numbers separated by commas and/or spaces.
 pub fn vector(text: &str, at: &Location) -> Result<DVec3> {
-    let values: Vec<f64> = text
-        .split(|c: char| c.is_whitespace() || c == ',')
-        .filter(|t| !t.is_empty())
-        .map(|t| number(t, at))
-        .collect::<Result<_>>()?;
-    match values.as_slice() {
+    match numbers(text, at)?.as_slice() {
         [x, y, z] => Ok(DVec3::new(*x, *y, *z)),
         _ => bail!("{at}: `{text}` is not three numbers"),
     }
+}
+
+/// Numbers separated by commas and/or spaces.
+pub fn numbers(text: &str, at: &Location) -> Result<Vec<f64>> {
+    text.split(|c: char| c.is_whitespace() || c == ',')
+        .filter(|t| !t.is_empty())
+        .map(|t| number(t, at))
+        .collect()
 }
 
 /// A number, or an error naming the text and where it is.
