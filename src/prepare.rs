@@ -148,7 +148,10 @@ pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -
         seed: overrides.seed.unwrap_or(scene.seed),
         threads: overrides.threads.unwrap_or(defaults.threads).max(1),
         estimator: overrides.estimator.unwrap_or_default(),
-        max_depth: overrides.max_depth.unwrap_or(defaults.max_depth),
+        max_depth: overrides
+            .max_depth
+            .or(scene.max_depth)
+            .unwrap_or(defaults.max_depth),
         branching: overrides.branching.unwrap_or(defaults.branching),
         batch_paths: overrides.batch_paths.unwrap_or(defaults.batch_paths),
         pipeline: overrides.pipeline.unwrap_or(defaults.pipeline),

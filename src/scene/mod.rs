@@ -29,6 +29,9 @@ pub struct Scene {
     pub height: u32,
     /// Samples per pixel.
     pub spp: u32,
+    /// Path vertices at most, when the scene caps them (a Mitsuba integrator's
+    /// `max_depth`); `None` leaves paths to Russian roulette.
+    pub max_depth: Option<u32>,
     /// Random seed.
     pub seed: u64,
     /// The name default outputs are called by.
@@ -60,13 +63,17 @@ impl Scene {
     }
 }
 
-/// Loads a `.toml` scene file or a bare `.obj`, hashing its files as `hashing` says.
+/// Loads a `.toml` scene file, a Mitsuba `.xml` scene or a bare `.obj`, hashing its files
+/// as `hashing` says.
 pub fn load(path: &Path, hashing: Hashing) -> Result<Scene> {
-    let is_toml = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
-    if is_toml {
+    let extension = |name: &str| {
+        path.extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case(name))
+    };
+    if extension("toml") {
         load_toml(path, hashing)
+    } else if extension("xml") {
+        mitsuba::convert::load(path, hashing, &[])
     } else {
         load_bare_obj(path, hashing)
     }
@@ -113,6 +120,7 @@ fn load_toml(path: &Path, hashing: Hashing) -> Result<Scene> {
         width,
         height,
         spp,
+        max_depth: None,
         seed: file.render.seed,
         name: default_name(path),
         warnings,
@@ -166,6 +174,7 @@ fn load_bare_obj(path: &Path, hashing: Hashing) -> Result<Scene> {
         width: side,
         height: side,
         spp: file::DEFAULT_SPP as u32,
+        max_depth: None,
         seed: 0,
         name: default_name(path),
         warnings,

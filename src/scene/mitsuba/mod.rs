@@ -2,9 +2,10 @@
 //! `$` parameters, the names of old versions), of its transforms ([`transform`]) and of its
 //! spectra ([`spectrum`], as its RGB variants turn them into colours); a document's plugins
 //! as typed objects with references resolved ([`objects`]).
-//! Turning the plugins of a document into a scene is the next layer; until it is there,
-//! `wavepath render` opens `scene.toml` scenes and bare OBJ files only.
+//! [`convert`] makes a scene of the plugins wavepath renders so far and refuses the rest,
+//! naming each and where it is.
 
+pub mod convert;
 pub mod document;
 pub mod objects;
 pub mod spectrum;

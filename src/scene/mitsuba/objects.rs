@@ -168,6 +168,21 @@ impl Object {
             .collect()
     }
 
+    /// The nested objects of tag `class`, unnamed or named (a film's `rfilter`), marked
+    /// as taken.
+    pub fn nested(&self, class: &str) -> Vec<Rc<Object>> {
+        let mut found = self.children_of(class);
+        for property in &self.properties {
+            if let Value::Object(object) = &property.value
+                && object.class == class
+            {
+                property.read.set(true);
+                found.push(Rc::clone(object));
+            }
+        }
+        found
+    }
+
     /// The properties and nested objects no reader asked for.
     pub fn unread(&self) -> Vec<String> {
         let properties = (self.properties.iter())
