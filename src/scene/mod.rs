@@ -13,6 +13,7 @@ use glam::Vec3;
 use hash::{Hashing, Sources};
 use std::path::{Path, PathBuf};
 use wavepath_stages::camera::Camera;
+use wavepath_stages::film::pixel_filter::PixelFilter;
 use wavepath_stages::light::environment::{Environment, EnvironmentMap};
 use wavepath_stages::world::SceneInput;
 
@@ -32,6 +33,9 @@ pub struct Scene {
     /// Path vertices at most, when the scene caps them (a Mitsuba integrator's
     /// `max_depth`); `None` leaves paths to Russian roulette.
     pub max_depth: Option<u32>,
+    /// How samples are placed in their pixels (a Mitsuba film's `rfilter`; a box for
+    /// `scene.toml` scenes).
+    pub pixel_filter: PixelFilter,
     /// Random seed.
     pub seed: u64,
     /// The name default outputs are called by.
@@ -59,7 +63,9 @@ impl Scene {
     /// The camera for this scene's view at `width` × `height`.
     pub fn camera(&self, width: u32, height: u32) -> Result<Camera> {
         let v = &self.view;
-        Camera::look_at(v.origin, v.target, v.up, v.vfov, width, height).context("invalid camera")
+        Camera::look_at(v.origin, v.target, v.up, v.vfov, width, height)
+            .map(|camera| camera.with_filter(self.pixel_filter))
+            .context("invalid camera")
     }
 }
 
@@ -121,6 +127,7 @@ fn load_toml(path: &Path, hashing: Hashing) -> Result<Scene> {
         height,
         spp,
         max_depth: None,
+        pixel_filter: PixelFilter::Box,
         seed: file.render.seed,
         name: default_name(path),
         warnings,
@@ -175,6 +182,7 @@ fn load_bare_obj(path: &Path, hashing: Hashing) -> Result<Scene> {
         height: side,
         spp: file::DEFAULT_SPP as u32,
         max_depth: None,
+        pixel_filter: PixelFilter::Box,
         seed: 0,
         name: default_name(path),
         warnings,

@@ -1,5 +1,6 @@
 //! The pinhole camera that turns film positions into primary rays.
 
+use crate::film::pixel_filter::PixelFilter;
 use crate::simd::vec3x8::Lanes3;
 use glam::{DVec2, DVec3, Vec3};
 use wide::f32x8;
@@ -35,6 +36,8 @@ pub struct Camera {
     up: Vec3,
     width: u32,
     height: u32,
+    /// How a sample's position in its pixel is drawn.
+    filter: PixelFilter,
 }
 
 impl Camera {
@@ -73,7 +76,19 @@ impl Camera {
             up: true_up * half_height,
             width,
             height,
+            filter: PixelFilter::Box,
         })
+    }
+
+    /// The camera with its samples' positions drawn from `filter` (a box by default).
+    pub fn with_filter(self, filter: PixelFilter) -> Self {
+        Self { filter, ..self }
+    }
+
+    /// How a sample's position in its pixel is drawn.
+    #[inline(always)]
+    pub fn filter(&self) -> &PixelFilter {
+        &self.filter
     }
 
     /// Film width in pixels.

@@ -16,6 +16,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use glam::{DVec3, Vec3};
 use std::path::Path;
 use std::rc::Rc;
+use wavepath_stages::film::pixel_filter::PixelFilter;
 use wavepath_stages::world::{InputTriangle, Material, SceneInput};
 
 /// A triangle's three corners (or their normals).
@@ -112,6 +113,7 @@ pub fn load(path: &Path, hashing: Hashing, defines: &Defines) -> Result<Scene> {
         height: camera.height,
         spp: camera.spp,
         max_depth,
+        pixel_filter: camera.pixel_filter,
         seed: 0,
         name: default_name(path),
         warnings,
@@ -125,6 +127,7 @@ struct SensorSettings {
     width: u32,
     height: u32,
     spp: u32,
+    pixel_filter: PixelFilter,
 }
 
 /// The `perspective` sensor with its film, filter and sampler.
@@ -136,6 +139,8 @@ fn camera(sensor: &Rc<Object>, visited: &mut Vec<Rc<Object>>) -> Result<SensorSe
             sensor.plugin
         );
     }
+    // Mitsuba's default filter is a Gaussian of σ = 0.5.
+    let mut pixel_filter = PixelFilter::gaussian(0.5);
     let films = sensor.nested("film");
     let (width, height) = match films.first() {
         Some(film) => {
@@ -147,13 +152,17 @@ fn camera(sensor: &Rc<Object>, visited: &mut Vec<Rc<Object>>) -> Result<SensorSe
                 );
             }
             for filter in film.nested("rfilter") {
-                if filter.plugin != "box" {
-                    bail!(
-                        "{}: pixel filter `{}` is not supported yet (supported: box)",
-                        filter.at,
-                        filter.plugin
-                    );
-                }
+                pixel_filter = match filter.plugin.as_str() {
+                    "box" => PixelFilter::Box,
+                    "tent" => PixelFilter::Tent {
+                        radius: positive(&filter, "radius", 1.0)? as f32,
+                    },
+                    "gaussian" => PixelFilter::gaussian(positive(&filter, "stddev", 0.5)? as f32),
+                    other => bail!(
+                        "{}: pixel filter `{other}` is not supported (supported: box, tent, gaussian)",
+                        filter.at
+                    ),
+                };
                 visited.push(filter);
             }
             let size = |name, default| -> Result<u32> {
@@ -229,7 +238,21 @@ fn camera(sensor: &Rc<Object>, visited: &mut Vec<Rc<Object>>) -> Result<SensorSe
         width,
         height,
         spp,
+        pixel_filter,
     })
+}
+
+/// The positive number property `name` of `object`, or `default`.
+fn positive(object: &Object, name: &str, default: f64) -> Result<f64> {
+    let value = object.float(name, default)?;
+    if !(value > 0.0 && value.is_finite()) {
+        bail!(
+            "{}: `{name}` of {} must be positive",
+            object.at,
+            object.describe()
+        );
+    }
+    Ok(value)
 }
 
 /// Adds the triangles and material of `shape`; returns whether its BSDF is one-sided.
@@ -574,8 +597,8 @@ mod tests {
         for (from, to, expected) in [
             (
                 r#"<rfilter type="box"/>"#,
-                r#"<rfilter type="gaussian"/>"#,
-                "scene.xml:11:7: pixel filter `gaussian`",
+                r#"<rfilter type="mitchell"/>"#,
+                "scene.xml:11:7: pixel filter `mitchell`",
             ),
             (
                 r#"<bsdf type="diffuse">"#,

@@ -172,7 +172,9 @@ impl Tracer {
 
         let in_bvh_order: Vec<Triangle> = order.iter().map(|&i| triangles[i as usize]).collect();
         let camera_bins = match kind {
-            BvhKind::Bvh8 => CameraBins::new(camera, &in_bvh_order),
+            BvhKind::Bvh8 if camera.filter().is_box() => CameraBins::new(camera, &in_bvh_order),
+            // A wider pixel filter sends a block's samples past the margin its bins cover.
+            BvhKind::Bvh8 => None,
             // The other layouts back their hits off the surface (TRAVERSAL_BACKOFF): bins
             // would not return the same distances.
             BvhKind::Cwbvh | BvhKind::Binary => None,

@@ -3,4 +3,5 @@
 //! ([`exact_sum`]).
 
 pub mod exact_sum;
+pub mod pixel_filter;
 pub mod tile;

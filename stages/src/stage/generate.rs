@@ -69,7 +69,11 @@ pub fn generate(
         }
         // film_sample's jitter, eight paths at a time.
         let [jx, jy] = uniform2_lanes(&keys, dim::PIXEL_X);
-        let directions = camera.directions(f32x8::from(x) + jx, f32x8::from(y) + jy);
+        let filter = camera.filter();
+        let directions = camera.directions(
+            f32x8::from(x) + filter.positions(jx),
+            f32x8::from(y) + filter.positions(jy),
+        );
         for (lane, &key) in keys.iter().enumerate().take(live) {
             let slot = start + lane;
             paths.set(slot, camera_item(camera, key, directions.lane(lane), slot));
@@ -143,7 +147,12 @@ fn film_sample(
 ) -> (u64, f32, f32) {
     let key = film_sample_key(camera, batch, x, y, sample);
     let [jx, jy] = uniform2(key, dim::PIXEL_X);
-    (key, x as f32 + jx, y as f32 + jy)
+    let filter = camera.filter();
+    (
+        key,
+        x as f32 + filter.position(jx),
+        y as f32 + filter.position(jy),
+    )
 }
 
 /// The random-number key of sample `sample` of pixel (`x`, `y`).
