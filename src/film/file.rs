@@ -26,7 +26,6 @@
 use crate::film::Film;
 use crate::film::channels::{Column, LazyChannel};
 use crate::film::pixel_sums::{PixelSum, PixelSums, PixelSumsMut};
-use crate::film::reading::{FilmHeader, StoredPixel, read_rows, read_rows_from};
 use crate::image::Image;
 use crate::scene::hash::hex;
 use crate::sys::atomic_file::write_atomically_by;
@@ -121,7 +120,8 @@ pub struct FilmState {
     pub identity: FilmIdentity,
     /// The sample indices of every pixel the film holds: sorted, disjoint, non-empty.
     pub ranges: Vec<Range<u32>>,
-    /// The sample indices it was asked for ([`FilmHeader::requested`]).
+    /// The sample indices it was asked for: more than `ranges` if a signal stopped the
+    /// render.
     pub requested: Vec<Range<u32>>,
     /// The git revision of the wavepath that wrote it (recorded, not checked).
     pub git_revision: String,
@@ -222,42 +222,6 @@ impl FilmState {
     pub fn write(&self, path: &Path) -> Result<()> {
         write_atomically_by(path, |file| encode(self, &self.record(), file))
     }
-
-    /// Reads a file [`Self::write`] wrote, checking its checksum.
-    pub fn read(path: &Path) -> Result<Self> {
-        let mut pixels = Vec::new();
-        let header = read_rows(path, |_, row| {
-            pixels.extend_from_slice(row);
-            Ok(())
-        })?;
-        Ok(Self::of_header(header, pixels))
-    }
-
-    /// Parses an EXR file's bytes ([`Self::read`] without the file).
-    pub fn from_exr_bytes(bytes: &[u8]) -> Result<Self> {
-        let mut pixels = Vec::new();
-        let header = read_rows_from(Cursor::new(bytes), |_, row| {
-            pixels.extend_from_slice(row);
-            Ok(())
-        })?;
-        Ok(Self::of_header(header, pixels))
-    }
-
-    /// The state of a file whose header is `header` and whose pixels, row-major, `pixels`.
-    fn of_header(header: FilmHeader, pixels: Vec<StoredPixel>) -> Self {
-        Self {
-            width: header.width,
-            height: header.height,
-            sum: pixels.iter().map(|p| p.sum).collect(),
-            sum_sq: pixels.iter().map(|p| p.sum_sq).collect(),
-            count: pixels.iter().map(|p| p.count).collect(),
-            dropped: header.dropped,
-            identity: header.identity,
-            ranges: header.ranges,
-            requested: header.requested,
-            git_revision: header.git_revision,
-        }
-    }
 }
 
 impl PixelSums for FilmState {
@@ -343,7 +307,7 @@ fn checksum(pixels: &impl PixelSums, record: &FilmRecord<'_>) -> String {
 }
 
 /// The film's checksum computed row by row, as the writer produces rows and as the
-/// reader ([`crate::film::reading`]) decodes them.
+/// reader (`film::reading`) decodes them.
 pub(crate) struct Checksum {
     hash: Sha256,
     /// A row's bytes, gathered and hashed at once: the same bytes as one update per word,
@@ -379,14 +343,6 @@ impl Checksum {
     pub(crate) fn end_row(&mut self) {
         self.hash.update(&self.row);
         self.row.clear();
-    }
-
-    /// Adds a whole row.
-    pub(crate) fn row(&mut self, row: &[StoredPixel]) {
-        for p in row {
-            self.pixel(&p.sum, &p.sum_sq, p.count);
-        }
-        self.end_row();
     }
 
     /// The digest, after the last row, of the film with `record`.

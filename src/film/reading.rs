@@ -6,7 +6,7 @@
 //! is made before any pixel is decoded.
 
 use crate::film::file::{
-    CHANNELS, Checksum, FilmIdentity, FilmRecord, HEADER_ATTRIBUTE, PREFIX, parse_ranges,
+    CHANNELS, Checksum, FilmIdentity, FilmRecord, FilmState, HEADER_ATTRIBUTE, PREFIX, parse_ranges,
 };
 use anyhow::{Context, Result, anyhow, bail};
 use exr::block::UncompressedBlock;
@@ -15,7 +15,7 @@ use exr::meta::BlockDescription;
 use exr::meta::attribute::{AttributeValue, SampleType, Text};
 use exr::meta::header::Header;
 use std::fs::File;
-use std::io::{BufReader, Read, Seek};
+use std::io::{BufReader, Cursor, Read, Seek};
 use std::ops::Range;
 use std::path::Path;
 use wavepath_stages::film::exact_sum::ExactSum;
@@ -208,7 +208,10 @@ fn finish_row(
             count: raw.count,
         };
     }
-    checksum.row(row);
+    for p in row.iter() {
+        checksum.pixel(&p.sum, &p.sum_sq, p.count);
+    }
+    checksum.end_row();
     visit(y as u32, row)
 }
 
@@ -285,6 +288,44 @@ fn single_layer(headers: &[Header]) -> Result<&Header> {
         [header] if matches!(header.blocks, BlockDescription::ScanLines) => Ok(header),
         [_] => bail!("its image is tiled: not written by wavepath"),
         _ => bail!("it has {} layers, not one", headers.len()),
+    }
+}
+
+impl FilmState {
+    /// Reads a file [`Self::write`] wrote, checking its checksum.
+    pub fn read(path: &Path) -> Result<Self> {
+        let mut pixels = Vec::new();
+        let header = read_rows(path, |_, row| {
+            pixels.extend_from_slice(row);
+            Ok(())
+        })?;
+        Ok(Self::of_header(header, pixels))
+    }
+
+    /// Parses an EXR file's bytes ([`Self::read`] without the file).
+    pub fn from_exr_bytes(bytes: &[u8]) -> Result<Self> {
+        let mut pixels = Vec::new();
+        let header = read_rows_from(Cursor::new(bytes), |_, row| {
+            pixels.extend_from_slice(row);
+            Ok(())
+        })?;
+        Ok(Self::of_header(header, pixels))
+    }
+
+    /// The state of a file whose header is `header` and whose pixels, row-major, `pixels`.
+    fn of_header(header: FilmHeader, pixels: Vec<StoredPixel>) -> Self {
+        Self {
+            width: header.width,
+            height: header.height,
+            sum: pixels.iter().map(|p| p.sum).collect(),
+            sum_sq: pixels.iter().map(|p| p.sum_sq).collect(),
+            count: pixels.iter().map(|p| p.count).collect(),
+            dropped: header.dropped,
+            identity: header.identity,
+            ranges: header.ranges,
+            requested: header.requested,
+            git_revision: header.git_revision,
+        }
     }
 }
 
