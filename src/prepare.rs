@@ -54,6 +54,9 @@ pub struct Overrides {
     pub ray_lanes: Option<bool>,
     /// When the scene's files are hashed (default: only if asked for).
     pub hashing: Hashing,
+    /// Parameters of a Mitsuba scene (`--define NAME=VALUE`), over its `<default>`s. For
+    /// the life of the process, so that the overrides stay `Copy`.
+    pub defines: &'static [(String, String)],
 }
 
 /// A scene ready to render.
@@ -96,7 +99,7 @@ pub fn film_fits(width: u32, height: u32) -> Result<()> {
 /// as soon as loading finds it, so a warning is not lost when a later step fails.
 pub fn prepare(path: &Path, overrides: &Overrides, mut warn: impl FnMut(&str)) -> Result<Prepared> {
     let start = Instant::now();
-    let scene = scene::load(path, overrides.hashing)?;
+    let scene = scene::load(path, overrides.hashing, overrides.defines)?;
     scene.warnings.iter().for_each(|w| warn(w));
     let width = overrides.width.unwrap_or(scene.width);
     let height = overrides.height.unwrap_or(scene.height);

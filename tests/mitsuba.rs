@@ -34,13 +34,18 @@ fn render(dir: &Path, scene: &str, extra: &[&str]) -> Output {
 }
 
 #[test]
-fn a_mitsuba_scene_renders_with_its_own_spp_and_size() {
+fn a_mitsuba_scene_renders_with_its_own_spp_size_and_defines() {
     let dir = tempfile::tempdir().expect("tempdir");
     let o = render(dir.path(), SCENE, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let film = FilmState::read(&dir.path().join("out.exr")).expect("reads");
     assert_eq!((film.width, film.height), (24, 16));
     assert_eq!(film.ranges, vec![0..8], "the sampler's sample_count");
+    // A parameter from the command line wins over the scene's <default>.
+    let o = render(dir.path(), SCENE, &["--define", "spp=3"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let defined = FilmState::read(&dir.path().join("out.exr")).expect("reads");
+    assert_eq!(defined.ranges, vec![0..3]);
     // The light above the cube faces down onto its top, which the camera sees.
     let mean = film.mean();
     assert!(mean.pixels.iter().any(|p| p[0] > 0.0));

@@ -28,8 +28,13 @@ use wavepath_stages::sampling::rng::SamplerKind;
 /// The arguments of `wavepath render`.
 #[derive(clap::Args)]
 pub struct RenderArgs {
-    /// The scene: a scene.toml, or an .obj (with its MTL) for a quick look.
+    /// The scene: a scene.toml, a Mitsuba scene.xml, or an .obj (with its MTL) for a quick
+    /// look.
     scene: PathBuf,
+    /// A parameter of a Mitsuba scene, NAME=VALUE (Mitsuba's -D), over its <default>:
+    /// each `$NAME` in the file becomes VALUE. May be repeated.
+    #[arg(long, short = 'D', value_name = "NAME=VALUE", value_parser = parse_define)]
+    define: Vec<(String, String)>,
     /// Samples per pixel [default: the scene file's render.spp, 64 for a bare OBJ].
     #[arg(long)]
     spp: Option<u32>,
@@ -178,6 +183,14 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     })
 }
 
+/// `NAME=VALUE` of `--define`.
+fn parse_define(text: &str) -> Result<(String, String), String> {
+    match text.split_once('=') {
+        Some((name, value)) if !name.is_empty() => Ok((name.to_string(), value.to_string())),
+        _ => Err(format!("`{text}` is not NAME=VALUE")),
+    }
+}
+
 /// The flags as [`Overrides`] of the scene's settings, refusing the values no scene could
 /// make sense of before the scene is loaded.
 fn checked_overrides(args: &RenderArgs) -> Result<Overrides> {
@@ -201,6 +214,8 @@ fn checked_overrides(args: &RenderArgs) -> Result<Overrides> {
         sampler: Some(args.sampler),
         // The film's identity is written with the scene's hash.
         hashing: Hashing::WhileLoading,
+        // Read once and kept for the process, as the arguments are.
+        defines: Vec::leak(args.define.clone()),
     };
     if overrides.batch_paths == Some(0) {
         bail!("--batch must be positive");

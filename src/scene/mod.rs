@@ -69,9 +69,9 @@ impl Scene {
     }
 }
 
-/// Loads a `.toml` scene file, a Mitsuba `.xml` scene or a bare `.obj`, hashing its files
-/// as `hashing` says.
-pub fn load(path: &Path, hashing: Hashing) -> Result<Scene> {
+/// Loads a `.toml` scene file, a Mitsuba `.xml` scene (with `defines` for its parameters)
+/// or a bare `.obj`, hashing its files as `hashing` says.
+pub fn load(path: &Path, hashing: Hashing, defines: &[(String, String)]) -> Result<Scene> {
     let extension = |name: &str| {
         path.extension()
             .is_some_and(|e| e.eq_ignore_ascii_case(name))
@@ -79,7 +79,7 @@ pub fn load(path: &Path, hashing: Hashing) -> Result<Scene> {
     if extension("toml") {
         load_toml(path, hashing)
     } else if extension("xml") {
-        mitsuba::convert::load(path, hashing, &[])
+        mitsuba::convert::load(path, hashing, defines)
     } else {
         load_bare_obj(path, hashing)
     }
