@@ -17,10 +17,38 @@ use glam::{DVec3, Vec3};
 use std::path::Path;
 use std::rc::Rc;
 use wavepath_stages::film::pixel_filter::PixelFilter;
+use wavepath_stages::material::bsdf::Bsdf;
 use wavepath_stages::world::{InputTriangle, Material, SceneInput};
 
 /// A triangle's three corners (or their normals).
 type Corners = [DVec3; 3];
+
+/// Mitsuba's named indices of refraction (`ior.h`: measured at about 589 nm, 0–20 °C).
+const NAMED_IOR: [(&str, f64); 23] = [
+    ("vacuum", 1.0),
+    ("helium", 1.000036),
+    ("hydrogen", 1.000132),
+    ("air", 1.000277),
+    ("carbon dioxide", 1.00045),
+    ("water", 1.3330),
+    ("acetone", 1.36),
+    ("ethanol", 1.361),
+    ("carbon tetrachloride", 1.461),
+    ("glycerol", 1.4729),
+    ("benzene", 1.501),
+    ("silicone oil", 1.52045),
+    ("bromine", 1.661),
+    ("water ice", 1.31),
+    ("fused quartz", 1.458),
+    ("pyrex", 1.470),
+    ("acrylic glass", 1.49),
+    ("polypropylene", 1.49),
+    ("bk7", 1.5046),
+    ("sodium chloride", 1.544),
+    ("amber", 1.55),
+    ("pet", 1.5750),
+    ("diamond", 2.419),
+];
 
 /// Properties that a Mitsuba version accepted and that do not change the image.
 const HARMLESS: [&str; 9] = [
@@ -351,8 +379,10 @@ fn add_shape(
 fn material(shape: &Rc<Object>, visited: &mut Vec<Rc<Object>>) -> Result<(Material, bool)> {
     let bsdfs = shape.nested("bsdf");
     let one_sided = bsdfs.first().is_none_or(|bsdf| bsdf.plugin != "twosided");
-    let reflectance = match bsdfs.first() {
-        None => Vec3::splat(0.5),
+    let bsdf = match bsdfs.first() {
+        None => Bsdf::Lambertian {
+            reflectance: Vec3::splat(0.5),
+        },
         Some(bsdf) => {
             visited.push(Rc::clone(bsdf));
             let inner = match bsdf.plugin.as_str() {
@@ -366,14 +396,7 @@ fn material(shape: &Rc<Object>, visited: &mut Vec<Rc<Object>>) -> Result<(Materi
                 }
                 _ => Rc::clone(bsdf),
             };
-            if inner.plugin != "diffuse" {
-                bail!(
-                    "{}: BSDF `{}` is not supported yet (supported: diffuse, twosided)",
-                    inner.at,
-                    inner.plugin
-                );
-            }
-            colour(&inner, "reflectance", Role::Reflectance)?.unwrap_or(Vec3::splat(0.5))
+            scattering(&inner)?
         }
     };
     let mut emission = Vec3::ZERO;
@@ -389,7 +412,82 @@ fn material(shape: &Rc<Object>, visited: &mut Vec<Rc<Object>>) -> Result<(Materi
             .ok_or_else(|| anyhow!("{}: an area emitter needs `radiance`", emitter.at))?;
         visited.push(emitter);
     }
-    Ok((Material::diffuse(reflectance, emission), one_sided))
+    let material = Material {
+        bsdf,
+        ..Material::diffuse(Vec3::ZERO, emission)
+    };
+    // A dielectric has no back: both sides are interfaces.
+    let one_sided = one_sided && !matches!(material.bsdf, Bsdf::Dielectric { .. });
+    Ok((material, one_sided))
+}
+
+/// The wavepath BSDF of a Mitsuba BSDF plugin (inside any `twosided`).
+fn scattering(bsdf: &Object) -> Result<Bsdf> {
+    let white =
+        |name| -> Result<Vec3> { Ok(colour(bsdf, name, Role::Reflectance)?.unwrap_or(Vec3::ONE)) };
+    match bsdf.plugin.as_str() {
+        "diffuse" => Ok(Bsdf::Lambertian {
+            reflectance: colour(bsdf, "reflectance", Role::Reflectance)?
+                .unwrap_or(Vec3::splat(0.5)),
+        }),
+        "dielectric" => {
+            if white("specular_reflectance")? != Vec3::ONE {
+                bail!(
+                    "{}: a tinted `specular_reflectance` of a dielectric is not supported yet",
+                    bsdf.at
+                );
+            }
+            let inside = ior(bsdf, "int_ior", "bk7")?;
+            let outside = ior(bsdf, "ext_ior", "air")?;
+            Ok(Bsdf::Dielectric {
+                ior: (inside / outside) as f32,
+                transmission: white("specular_transmittance")?,
+            })
+        }
+        "conductor" => match bsdf.string("material")?.unwrap_or("none") {
+            "none" => Ok(Bsdf::Mirror {
+                reflectance: white("specular_reflectance")?,
+            }),
+            named => bail!(
+                "{}: conductor `{named}` is not supported yet (supported: material=\"none\", a perfect mirror)",
+                bsdf.at
+            ),
+        },
+        other => bail!(
+            "{}: BSDF `{other}` is not supported yet (supported: diffuse, dielectric, conductor with material=\"none\", twosided)",
+            bsdf.at
+        ),
+    }
+}
+
+/// The index of refraction `name` of `bsdf`: a number, or one of Mitsuba's named media.
+fn ior(bsdf: &Object, name: &str, default: &str) -> Result<f64> {
+    let Some(property) = bsdf.property(name) else {
+        return named_ior(default, &bsdf.at.to_string());
+    };
+    match &property.value {
+        Value::Float(v) if *v > 0.0 => Ok(*v),
+        Value::String(medium) => named_ior(medium, &property.at.to_string()),
+        _ => bail!(
+            "{}: `{name}` must be a positive number or a medium's name",
+            property.at
+        ),
+    }
+}
+
+/// One of Mitsuba's named indices of refraction.
+fn named_ior(medium: &str, at: &str) -> Result<f64> {
+    let lower = medium.to_ascii_lowercase();
+    match NAMED_IOR.iter().find(|(known, _)| *known == lower) {
+        Some((_, ior)) => Ok(*ior),
+        None => bail!(
+            "{at}: no medium `{medium}` (known: {})",
+            (NAMED_IOR.iter())
+                .map(|(known, _)| *known)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
 }
 
 /// The colour property `name` of `object` as Mitsuba's RGB variants read it.
@@ -629,6 +727,62 @@ mod tests {
             assert!(SCENE.contains(from), "{from}");
             let error = format!("{:#}", load_text(&SCENE.replace(from, to)).expect_err(to));
             assert!(error.contains(expected), "{to}: {error}");
+        }
+    }
+
+    #[test]
+    fn glass_and_mirrors_take_mitsubas_named_media_and_defaults() {
+        let bsdf = |inner: &str| {
+            let scene = SCENE.replace(
+                r#"<shape type="cube"><ref id="grey"/></shape>"#,
+                &format!(r#"<shape type="cube">{inner}</shape>"#),
+            );
+            load_text(&scene).map(|s| s.input.materials[1].bsdf)
+        };
+        let water =
+            bsdf(r#"<bsdf type="dielectric"><string name="int_ior" value="Water"/></bsdf>"#)
+                .expect("loads");
+        assert_eq!(
+            water,
+            Bsdf::Dielectric {
+                ior: (1.3330f64 / 1.000277) as f32,
+                transmission: Vec3::ONE
+            }
+        );
+        let glass = bsdf(r#"<bsdf type="dielectric"><float name="ext_ior" value="1"/></bsdf>"#)
+            .expect("loads");
+        assert_eq!(
+            glass,
+            Bsdf::Dielectric {
+                ior: 1.5046,
+                transmission: Vec3::ONE
+            }
+        );
+        let mirror =
+            bsdf(r#"<bsdf type="conductor"><rgb name="specular_reflectance" value="0.9"/></bsdf>"#)
+                .expect("loads");
+        assert_eq!(
+            mirror,
+            Bsdf::Mirror {
+                reflectance: Vec3::splat(0.9)
+            }
+        );
+        for (inner, expected) in [
+            (
+                r#"<bsdf type="conductor"><string name="material" value="Au"/></bsdf>"#,
+                "conductor `Au`",
+            ),
+            (
+                r#"<bsdf type="dielectric"><string name="int_ior" value="glass"/></bsdf>"#,
+                "no medium `glass`",
+            ),
+            (
+                r#"<bsdf type="dielectric"><rgb name="specular_reflectance" value="0.5"/></bsdf>"#,
+                "tinted `specular_reflectance`",
+            ),
+        ] {
+            let error = format!("{:#}", bsdf(inner).expect_err(inner));
+            assert!(error.contains(expected), "{inner}: {error}");
         }
     }
 }
