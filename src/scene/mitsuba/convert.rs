@@ -374,14 +374,28 @@ fn add_shape(
     Ok(one_sided)
 }
 
-/// The material of `shape`: its BSDF (a grey `diffuse` by default, as Mitsuba's) and its
-/// area emitter; and whether the BSDF is one-sided.
+/// The material of `shape`: its area emitter and its BSDF (by default a grey `diffuse`, or
+/// a black one on an emitter, as Mitsuba's); and whether the BSDF is one-sided.
 fn material(shape: &Rc<Object>, visited: &mut Vec<Rc<Object>>) -> Result<(Material, bool)> {
+    let mut emission = Vec3::ZERO;
+    for emitter in shape.nested("emitter") {
+        if emitter.plugin != "area" {
+            bail!(
+                "{}: emitter `{}` on a shape: only `area` emitters belong to shapes",
+                emitter.at,
+                emitter.plugin
+            );
+        }
+        emission = colour(&emitter, "radiance", Role::Emission)?
+            .ok_or_else(|| anyhow!("{}: an area emitter needs `radiance`", emitter.at))?;
+        visited.push(emitter);
+    }
     let bsdfs = shape.nested("bsdf");
     let one_sided = bsdfs.first().is_none_or(|bsdf| bsdf.plugin != "twosided");
     let bsdf = match bsdfs.first() {
+        // Mitsuba's default (`shape.cpp`): a grey diffuse, black on an emitter.
         None => Bsdf::Lambertian {
-            reflectance: Vec3::splat(0.5),
+            reflectance: Vec3::splat(if emission == Vec3::ZERO { 0.5 } else { 0.0 }),
         },
         Some(bsdf) => {
             visited.push(Rc::clone(bsdf));
@@ -399,19 +413,6 @@ fn material(shape: &Rc<Object>, visited: &mut Vec<Rc<Object>>) -> Result<(Materi
             scattering(&inner)?
         }
     };
-    let mut emission = Vec3::ZERO;
-    for emitter in shape.nested("emitter") {
-        if emitter.plugin != "area" {
-            bail!(
-                "{}: emitter `{}` on a shape: only `area` emitters belong to shapes",
-                emitter.at,
-                emitter.plugin
-            );
-        }
-        emission = colour(&emitter, "radiance", Role::Emission)?
-            .ok_or_else(|| anyhow!("{}: an area emitter needs `radiance`", emitter.at))?;
-        visited.push(emitter);
-    }
     let material = Material {
         bsdf,
         ..Material::diffuse(Vec3::ZERO, emission)
@@ -653,6 +654,13 @@ mod tests {
         let e2 = light.positions[2] - light.positions[0];
         assert!(e1.cross(e2).z > 0.0);
         let emission = input.materials[light.material as usize].emission;
+        let black = Bsdf::Lambertian {
+            reflectance: Vec3::ZERO,
+        };
+        assert_eq!(
+            input.materials[light.material as usize].bsdf, black,
+            "an emitter's default"
+        );
         assert!(emission.x > emission.y && emission.y > emission.z && emission.y > 2.5);
         // The cube's outward faces, its grey from the reference.
         let cube = &input.triangles[2..14];
