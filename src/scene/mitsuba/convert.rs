@@ -23,6 +23,14 @@ use wavepath_stages::world::{InputTriangle, Material, SceneInput};
 /// A triangle's three corners (or their normals).
 type Corners = [DVec3; 3];
 
+/// Triangles of a tessellated `disk`: its area falls short of π by (2π/n)²/6 relative,
+/// 4e-7 (`tests::disks_and_spheres_are_tessellated_finely_enough`).
+const DISK_SEGMENTS: usize = 4096;
+
+/// Subdivisions of the icosahedron for a `sphere` (20·4⁶ = 81,920 triangles): its area
+/// falls short of 4πr² by 4e-5 relative and its silhouette by 2e-5 r.
+const SPHERE_LEVELS: u32 = 6;
+
 /// Mitsuba's named indices of refraction (`ior.h`: measured at about 589 nm, 0–20 °C).
 const NAMED_IOR: [(&str, f64); 23] = [
     ("vacuum", 1.0),
@@ -340,8 +348,39 @@ fn add_shape(
                 }
             }
         }
+        "disk" => {
+            // A fan of DISK_SEGMENTS triangles around the centre (fast to build since the
+            // BVH's clustering handles fans; BENCHMARKS.md, "BVH build").
+            let rim = |i: usize| {
+                let angle =
+                    std::f64::consts::TAU * (i % DISK_SEGMENTS) as f64 / DISK_SEGMENTS as f64;
+                DVec3::new(angle.cos(), angle.sin(), 0.0)
+            };
+            triangles = (0..DISK_SEGMENTS)
+                .map(|i| [DVec3::ZERO, rim(i), rim(i + 1)])
+                .collect();
+        }
+        "sphere" => {
+            let radius = shape.float("radius", 1.0)?;
+            let center = match shape.property("center") {
+                None => DVec3::ZERO,
+                Some(p) => match p.value {
+                    Value::Vector(v) => v,
+                    _ => bail!("{}: `center` is not a point", p.at),
+                },
+            };
+            if !(radius > 0.0 && radius.is_finite()) {
+                bail!("{}: a sphere's `radius` must be positive", shape.at);
+            }
+            let unit = crate::procedural::icosphere(SPHERE_LEVELS);
+            triangles = (unit.iter())
+                .map(|t| t.map(|p| center + radius * p.as_dvec3()))
+                .collect();
+            // Smooth shading, as the analytic sphere's normal.
+            normals = Some(unit.iter().map(|t| t.map(|p| p.as_dvec3())).collect());
+        }
         other => bail!(
-            "{}: shape `{other}` is not supported yet (supported: obj, rectangle, cube)",
+            "{}: shape `{other}` is not supported yet (supported: obj, rectangle, cube, disk, sphere)",
             shape.at
         ),
     }
@@ -713,8 +752,8 @@ mod tests {
             ),
             (
                 r#"<shape type="cube">"#,
-                r#"<shape type="sphere">"#,
-                "shape `sphere`",
+                r#"<shape type="cylinder">"#,
+                "shape `cylinder`",
             ),
             (
                 r#"<integer name="maxDepth" value="5"/>"#,
@@ -791,6 +830,38 @@ mod tests {
         ] {
             let error = format!("{:#}", bsdf(inner).expect_err(inner));
             assert!(error.contains(expected), "{inner}: {error}");
+        }
+    }
+
+    #[test]
+    fn disks_and_spheres_are_tessellated_finely_enough() {
+        let shapes = r#"<shape type="cube"><ref id="grey"/></shape>"#;
+        let scene = SCENE.replace(shapes, r#"<shape type="disk"/><shape type="sphere"><float name="radius" value="2"/><point name="center" x="1" y="0" z="0"/></shape>"#);
+        let scene = load_text(&scene).expect("loads");
+        let area = |t: &InputTriangle| {
+            let [a, b, c] = t.positions.map(|p| p.as_dvec3());
+            0.5 * (b - a).cross(c - a).length()
+        };
+        let triangles = &scene.input.triangles;
+        let disk: f64 = triangles[2..2 + DISK_SEGMENTS].iter().map(area).sum();
+        let sphere: f64 = triangles[2 + DISK_SEGMENTS..triangles.len() - 1]
+            .iter()
+            .map(area)
+            .sum();
+        let disk_deficit = 1.0 - disk / std::f64::consts::PI;
+        let sphere_deficit = 1.0 - sphere / (4.0 * std::f64::consts::PI * 4.0);
+        assert!((0.0..1e-6).contains(&disk_deficit), "disk {disk_deficit}");
+        assert!(
+            (0.0..1e-4).contains(&sphere_deficit),
+            "sphere {sphere_deficit}"
+        );
+        // Every vertex on the sphere of radius 2 about (1, 0, 0), facing out.
+        for t in &triangles[2 + DISK_SEGMENTS..triangles.len() - 1] {
+            for p in t.positions {
+                assert!(((p - Vec3::X).length() - 2.0).abs() < 1e-5);
+            }
+            let normal = (t.positions[1] - t.positions[0]).cross(t.positions[2] - t.positions[0]);
+            assert!(normal.dot(t.positions[0] - Vec3::X) > 0.0);
         }
     }
 }
