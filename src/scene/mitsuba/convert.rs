@@ -23,9 +23,12 @@ use wavepath_stages::world::{InputTriangle, Material, SceneInput};
 /// A triangle's three corners (or their normals).
 type Corners = [DVec3; 3];
 
-/// Triangles of a tessellated `disk`: its area falls short of π by (2π/n)²/6 relative,
-/// 4e-7 (`tests::disks_and_spheres_are_tessellated_finely_enough`).
-const DISK_SEGMENTS: usize = 4096;
+/// Segments around a tessellated `disk`: its area falls short of π by (2π/n)²/6
+/// relative, 2.5e-5 (`tests::disks_and_spheres_are_tessellated_finely_enough`).
+const DISK_SEGMENTS: usize = 512;
+
+/// Rings of a tessellated `disk`, from the centre out.
+const DISK_RINGS: usize = 16;
 
 /// Subdivisions of the icosahedron for a `sphere` (20·4⁶ = 81,920 triangles): its area
 /// falls short of 4πr² by 4e-5 relative and its silhouette by 2e-5 r.
@@ -349,16 +352,24 @@ fn add_shape(
             }
         }
         "disk" => {
-            // A fan of DISK_SEGMENTS triangles around the centre (fast to build since the
-            // BVH's clustering handles fans; BENCHMARKS.md, "BVH build").
-            let rim = |i: usize| {
+            // DISK_RINGS rings of DISK_SEGMENTS segments each: a fan at the centre, then
+            // quads, so that no triangle is a sliver across the disk (VALIDATION.md, "Mitsuba
+            // XML scenes against Mitsuba 3", gives the speed of each).
+            let point = |ring: usize, i: usize| {
                 let angle =
                     std::f64::consts::TAU * (i % DISK_SEGMENTS) as f64 / DISK_SEGMENTS as f64;
-                DVec3::new(angle.cos(), angle.sin(), 0.0)
+                let r = ring as f64 / DISK_RINGS as f64;
+                DVec3::new(r * angle.cos(), r * angle.sin(), 0.0)
             };
-            triangles = (0..DISK_SEGMENTS)
-                .map(|i| [DVec3::ZERO, rim(i), rim(i + 1)])
-                .collect();
+            for i in 0..DISK_SEGMENTS {
+                triangles.push([DVec3::ZERO, point(1, i), point(1, i + 1)]);
+                for ring in 1..DISK_RINGS {
+                    let (a, b) = (point(ring, i), point(ring, i + 1));
+                    let (c, d) = (point(ring + 1, i), point(ring + 1, i + 1));
+                    triangles.push([a, c, d]);
+                    triangles.push([a, d, b]);
+                }
+            }
         }
         "sphere" => {
             let radius = shape.float("radius", 1.0)?;
@@ -843,20 +854,21 @@ mod tests {
             0.5 * (b - a).cross(c - a).length()
         };
         let triangles = &scene.input.triangles;
-        let disk: f64 = triangles[2..2 + DISK_SEGMENTS].iter().map(area).sum();
-        let sphere: f64 = triangles[2 + DISK_SEGMENTS..triangles.len() - 1]
+        let disk_triangles = DISK_SEGMENTS * (2 * DISK_RINGS - 1);
+        let disk: f64 = triangles[2..2 + disk_triangles].iter().map(area).sum();
+        let sphere: f64 = triangles[2 + disk_triangles..triangles.len() - 1]
             .iter()
             .map(area)
             .sum();
         let disk_deficit = 1.0 - disk / std::f64::consts::PI;
         let sphere_deficit = 1.0 - sphere / (4.0 * std::f64::consts::PI * 4.0);
-        assert!((0.0..1e-6).contains(&disk_deficit), "disk {disk_deficit}");
+        assert!((0.0..3e-5).contains(&disk_deficit), "disk {disk_deficit}");
         assert!(
             (0.0..1e-4).contains(&sphere_deficit),
             "sphere {sphere_deficit}"
         );
         // Every vertex on the sphere of radius 2 about (1, 0, 0), facing out.
-        for t in &triangles[2 + DISK_SEGMENTS..triangles.len() - 1] {
+        for t in &triangles[2 + disk_triangles..triangles.len() - 1] {
             for p in t.positions {
                 assert!(((p - Vec3::X).length() - 2.0).abs() < 1e-5);
             }
