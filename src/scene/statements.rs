@@ -99,12 +99,7 @@ pub fn scan_obj(path: &Path, text: &str) -> ObjStatements {
     let mut not_rendered: Vec<&str> = Vec::new();
     for (index, line) in text.lines().enumerate() {
         let line_no = index + 1;
-        if line.contains('\0') {
-            warnings.push(
-                line_no,
-                "a NUL byte: the line is read without it".to_string(),
-            );
-        }
+        warnings.nul_byte(line_no, line);
         let mut words = line.split_whitespace();
         let Some(key) = words.next() else { continue };
         if key.starts_with('#') {
@@ -137,12 +132,7 @@ pub fn scan_mtl(path: &Path, text: &str) -> Vec<String> {
     let mut warnings = Warnings::new(path);
     for (index, line) in text.lines().enumerate() {
         let line_no = index + 1;
-        if line.contains('\0') {
-            warnings.push(
-                line_no,
-                "a NUL byte: the line is read without it".to_string(),
-            );
-        }
+        warnings.nul_byte(line_no, line);
         let Some(key) = line.split_whitespace().next() else {
             continue;
         };
@@ -160,11 +150,8 @@ pub fn obj_error_line(text: &str, error: &tobj::LoadError) -> Option<usize> {
     use tobj::LoadError::*;
     // Positions, texture coordinates and normals in the whole file, for indices.
     let totals = text.lines().fold([0usize; 3], |mut totals, line| {
-        match line.split_whitespace().next() {
-            Some("v") => totals[0] += 1,
-            Some("vt") => totals[1] += 1,
-            Some("vn") => totals[2] += 1,
-            _ => {}
+        if let Some(slot) = attribute_slot(line.split_whitespace().next()) {
+            totals[slot] += 1;
         }
         totals
     });
@@ -202,14 +189,22 @@ pub fn obj_error_line(text: &str, error: &tobj::LoadError) -> Option<usize> {
         if broken {
             return Some(index + 1);
         }
-        match key {
-            Some("v") => counts[0] += 1,
-            Some("vt") => counts[1] += 1,
-            Some("vn") => counts[2] += 1,
-            _ => {}
+        if let Some(slot) = attribute_slot(key) {
+            counts[slot] += 1;
         }
     }
     None
+}
+
+/// Which of a face vertex's indices a statement adds to: positions (`v`) 0, texture
+/// coordinates (`vt`) 1, normals (`vn`) 2.
+fn attribute_slot(key: Option<&str>) -> Option<usize> {
+    match key {
+        Some("v") => Some(0),
+        Some("vt") => Some(1),
+        Some("vn") => Some(2),
+        _ => None,
+    }
 }
 
 /// A face vertex `v`, `v/t`, `v//n` or `v/t/n` as tobj resolves it with `counts` of each
@@ -262,6 +257,13 @@ impl<'a> Warnings<'a> {
                 .push(format!("{}:{line}: {what}", self.path.display()));
         } else {
             self.more += 1;
+        }
+    }
+
+    /// Says that line `line` holds a NUL byte, if it does.
+    fn nul_byte(&mut self, line: usize, text: &str) {
+        if text.contains('\0') {
+            self.push(line, "a NUL byte: the line is read without it".to_string());
         }
     }
 
